@@ -1,0 +1,70 @@
+"""Seed aggregation into parquet: one row per (panel, env, method, x)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from rich.console import Console
+
+from practicecli import analysis, stats, store
+from practicecli.errors import PracticeError
+from practicecli.experiments import Figure
+
+
+def aggregate_figure(results: store.Store, fig: Figure, profile: str | None) -> pd.DataFrame:
+    """Mean, 95% bootstrap band, IQM and seed count of every curve of a reward figure."""
+    fr = analysis.load_figure_runs(results, fig, profile)
+    analysis.require_complete(fr)
+    frames = []
+    for panel in fig.panels:
+        for method in panel.methods:
+            runs = fr.runs[(panel.env, method)]
+            grid, matrix, unit = analysis.seed_curves(runs)
+            mean, low, high, count = stats.curve_band(matrix)
+            iqm = np.array([stats.iqm(matrix[:, j]) for j in range(matrix.shape[1])])
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "figure": fig.id,
+                        "panel": panel.label or "-",
+                        "env": panel.env,
+                        "method": method,
+                        "profile": fr.profile,
+                        "x": grid + 1 if unit == "episodes" else grid,
+                        "x_unit": unit,
+                        "mean": mean,
+                        "ci_low": low,
+                        "ci_high": high,
+                        "iqm": iqm,
+                        "n_seeds": count.astype("int64"),
+                    }
+                )
+            )
+    return pd.concat(frames, ignore_index=True)
+
+
+def aggregate_figures(
+    results: store.Store, figs: list[Figure], profile: str | None, console: Console
+) -> tuple[list[Path], list[str]]:
+    written: list[Path] = []
+    failed: list[str] = []
+    for fig in figs:
+        if fig.kind != "reward":
+            continue
+        try:
+            df = aggregate_figure(results, fig, profile)
+        except PracticeError as exc:
+            console.print(f"error: {exc}", markup=False, soft_wrap=True)
+            failed.append(fig.id)
+            continue
+        path = results.root / "aggregate" / f"{fig.id}.parquet"
+        store.write_frame(path, df)
+        written.append(path)
+    return written, failed
+
+
+def summary(df: pd.DataFrame) -> dict[str, Any]:
+    return {"rows": len(df), "methods": sorted(df["method"].unique())}

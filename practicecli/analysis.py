@@ -1,0 +1,220 @@
+"""From stored runs to curves and per-method metrics (no plotting, no file writes).
+
+A figure and a profile resolve to specs; a spec's config hash finds its runs in the
+store. Maze curves are per-episode returns (x: RL episodes); Atari curves are the
+mean return of the last 100 episodes against RL env steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from practicecli import stats
+from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
+from practicecli.errors import RunFailure
+from practicecli.experiments import Figure
+from practicecli.store import Store
+
+MAZE_THRESHOLD_WINDOW = 10  # episodes: the moving average that must reach the threshold
+ATARI_WINDOW = 100  # episodes: "mean reward of the last 100 episodes"
+
+
+@dataclass
+class MethodRuns:
+    """The finished runs of one (environment, method, configuration)."""
+
+    spec: RunSpec
+    seeds: list[int]
+    episodes: pd.DataFrame  # every episode row of these seeds
+    run_dirs: dict[int, str] = field(default_factory=dict)
+
+    @property
+    def env(self) -> str:
+        return self.spec.env.id
+
+    @property
+    def method(self) -> str:
+        return self.spec.method
+
+
+@dataclass
+class FigureRuns:
+    figure: Figure
+    profile: str
+    runs: dict[tuple[str, str], MethodRuns]
+    missing: list[tuple[str, str]]  # (env, method) with no finished run
+
+
+def command_for(fig_id: str, profile: str, seeds: int = 5) -> str:
+    return f"practice run {fig_id} --seeds {seeds} --profile {profile}"
+
+
+def load_figure_runs(
+    results: Store,
+    fig: Figure,
+    profile: str | None = None,
+    overrides: dict[str, str] | None = None,
+    seeds: list[int] | None = None,
+) -> FigureRuns:
+    """Finished runs for every (env, method) of a figure.
+
+    With no profile given, the most complete profile present wins, paper first.
+    """
+    results.check_schema()
+    candidates = [profile] if profile else list(PROFILES)
+    best: FigureRuns | None = None
+    for prof in candidates:
+        found: dict[tuple[str, str], MethodRuns] = {}
+        missing = []
+        for spec in fig.specs(prof, overrides):
+            ms = results.find_runs(spec, seeds)
+            if not ms:
+                missing.append((spec.env.id, spec.method))
+                continue
+            frames = []
+            dirs = {}
+            for m in sorted(ms, key=lambda m: m["seed"]):
+                frames.append(results.episodes(m["dir"]))
+                dirs[int(m["seed"])] = m["dir"]
+            found[(spec.env.id, spec.method)] = MethodRuns(
+                spec=spec,
+                seeds=sorted(dirs),
+                episodes=pd.concat(frames, ignore_index=True),
+                run_dirs=dirs,
+            )
+        fr = FigureRuns(fig, prof, found, missing)
+        if not missing:
+            return fr
+        if best is None or len(found) > len(best.runs):
+            best = fr
+    assert best is not None
+    return best
+
+
+def require_complete(fr: FigureRuns) -> None:
+    if fr.missing:
+        which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
+        raise RunFailure(
+            f"{fr.figure.id}: no finished runs for {which} at profile {fr.profile}; "
+            f"make them with `{command_for(fr.figure.id, fr.profile)}`"
+        )
+
+
+def seed_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray, str]:
+    """(grid, matrix, x unit): one row per seed on a common x grid.
+
+    Maze: return of every RL episode, x = episode index (0-based).
+    Atari: mean return of the last 100 episodes, x = RL env steps, 200 grid points.
+    """
+    df = runs.episodes
+    if runs.env in MAZE_ENVS:
+        n = int(df["episode"].max()) + 1 if len(df) else 0
+        grid = np.arange(n, dtype=float)
+        rows = []
+        for seed in runs.seeds:
+            d = df[df["seed"] == seed].sort_values("episode")
+            rows.append(stats.on_grid(d["episode"].to_numpy(), d["return"].to_numpy(), grid))
+        return grid, np.array(rows), "episodes"
+    end = float(df["env_step"].max()) if len(df) else 0.0
+    grid = np.linspace(0.0, end, 200)
+    rows = []
+    for seed in runs.seeds:
+        d = df[df["seed"] == seed].sort_values("episode")
+        y = stats.moving_average(d["return"].to_numpy(), ATARI_WINDOW)
+        rows.append(stats.on_grid(d["env_step"].to_numpy(), y, grid))
+    return grid, np.array(rows), "env steps"
+
+
+def epsilon_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray]:
+    """ε as logged at the end of every episode, against RL env steps."""
+    df = runs.episodes
+    end = float(df["env_step"].max()) if len(df) else 0.0
+    grid = np.linspace(0.0, end, 200)
+    rows = []
+    for seed in runs.seeds:
+        d = df[df["seed"] == seed].sort_values("episode")
+        rows.append(stats.on_grid(d["env_step"].to_numpy(), d["epsilon"].to_numpy(), grid))
+    return grid, np.array(rows)
+
+
+@dataclass(frozen=True)
+class MethodMetrics:
+    """One row of `practice compare`."""
+
+    env: str
+    method: str
+    seeds: int
+    time_to_threshold: stats.TimeToThreshold  # episodes (maze) or env steps (Atari)
+    time_unit: str
+    final_mean: float  # mean over seeds of the final performance
+    final_low: float
+    final_high: float
+    auc: float  # mean over seeds of the mean return over the whole run
+    iqm_final: float
+    poi: float  # P(this method's final > the first method's final)
+    poi_low: float
+    poi_high: float
+    env_interactions: float  # mean over seeds, total
+    env_steps: float  # mean over seeds, RL only
+
+
+def per_seed_scores(runs: MethodRuns, threshold: float) -> dict[str, np.ndarray]:
+    """Per-seed time to threshold, final performance, AUC, interactions."""
+    times, finals, aucs, inter, steps = [], [], [], [], []
+    maze = runs.env in MAZE_ENVS
+    for seed in runs.seeds:
+        d = runs.episodes[runs.episodes["seed"] == seed].sort_values("episode")
+        ret = d["return"].to_numpy(dtype=float)
+        if maze:
+            smooth = stats.moving_average(ret, MAZE_THRESHOLD_WINDOW)
+            times.append(stats.first_crossing(d["episode"].to_numpy() + 1, smooth, threshold))
+            tail = max(1, round(0.1 * len(ret)))  # the last 10% of the budget
+            finals.append(float(ret[-tail:].mean()) if len(ret) else np.nan)
+        else:
+            smooth = stats.moving_average(ret, ATARI_WINDOW)
+            times.append(stats.first_crossing(d["env_step"].to_numpy(), smooth, threshold))
+            finals.append(float(ret[-ATARI_WINDOW:].mean()) if len(ret) else np.nan)
+        aucs.append(float(ret.mean()) if len(ret) else np.nan)
+        inter.append(float(d["env_interactions"].max()) if len(d) else np.nan)
+        steps.append(float(d["env_step"].max()) if len(d) else np.nan)
+    return {
+        "time": np.array(times),
+        "final": np.array(finals),
+        "auc": np.array(aucs),
+        "interactions": np.array(inter),
+        "steps": np.array(steps),
+    }
+
+
+def compare_methods(method_runs: list[MethodRuns], threshold: float) -> list[MethodMetrics]:
+    """Metrics per method; probability of improvement is against the first one."""
+    scores = [per_seed_scores(r, threshold) for r in method_runs]
+    first = scores[0]["final"]
+    out = []
+    for r, s in zip(method_runs, scores, strict=True):
+        lo, hi = stats.bootstrap_ci(s["final"])
+        poi = stats.probability_of_improvement(s["final"], first)
+        plo, phi = stats.probability_of_improvement_ci(s["final"], first)
+        out.append(
+            MethodMetrics(
+                env=r.env,
+                method=r.method,
+                seeds=len(r.seeds),
+                time_to_threshold=stats.time_to_threshold(s["time"]),
+                time_unit="episodes" if r.env in MAZE_ENVS else "env steps",
+                final_mean=float(np.nanmean(s["final"])),
+                final_low=lo,
+                final_high=hi,
+                auc=float(np.nanmean(s["auc"])),
+                iqm_final=stats.iqm(s["final"]),
+                poi=poi,
+                poi_low=plo,
+                poi_high=phi,
+                env_interactions=float(np.nanmean(s["interactions"])),
+                env_steps=float(np.nanmean(s["steps"])),
+            )
+        )
+    return out

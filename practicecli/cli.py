@@ -1,0 +1,580 @@
+"""The `practice` command line: a thin layer over experiments, engine, figures, analysis.
+
+Every PracticeError becomes one line on stderr and its exit code (2 usage, 1 runtime)
+in exactly one place, ``_handle``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from practicecli import analysis, experiments, figures, store
+from practicecli.config import (
+    METHODS,
+    PRECISIONS,
+    PROFILES,
+    RunSpec,
+    flatten,
+    format_value,
+    parse_overrides,
+)
+from practicecli.errors import PracticeError, UsageError
+
+app = typer.Typer(
+    name="practice",
+    help="Reproduce the figures and claims of the 'Practice' DQN thesis (Kancharla, 2019).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+out = Console()
+err = Console(stderr=True)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _handle(func: F) -> F:
+    """Turn a PracticeError into one line on stderr and its exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except PracticeError as exc:
+            err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+            raise typer.Exit(exc.exit_code) from None
+        except KeyboardInterrupt:
+            err.print("interrupted; rerun the same command to continue", markup=False)
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+ResultsDir = Annotated[Path, typer.Option("--results-dir", help="Results store.")]
+Profile = Annotated[str, typer.Option("--profile", help=f"One of {', '.join(PROFILES)}.")]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a spec field, KEY=VALUE (repeatable); see `show`."),
+]
+
+
+def _profile(profile: str) -> str:
+    if profile not in PROFILES:
+        raise UsageError(f"--profile {profile}: unknown profile (valid: {', '.join(PROFILES)})")
+    return profile
+
+
+def _seeds(n: int) -> list[int]:
+    if n < 1:
+        raise UsageError(f"--seeds {n}: must be a positive number of seeds (seeds 0..N-1)")
+    return list(range(n))
+
+
+# -- list / show ---------------------------------------------------------------------------
+
+SECONDS_PER_ENV_STEP = {"maze8": 0.021, "maze16": 0.085}  # 2-core CPU, fp32, measured
+SECONDS_PER_PRACTICE_STEP = {"maze8": 0.17, "maze16": 0.7}
+STEPS_PER_EPISODE = {"maze8": 50, "maze16": 120}  # typical average over a paper run
+
+
+def estimate_seconds(spec: RunSpec) -> float | None:
+    """A rough cost model for one run on a 2-core CPU (the README gives measured times)."""
+    env = spec.env.id
+    if env not in SECONDS_PER_ENV_STEP:
+        return None
+    s = spec.schedule
+    steps = s.rl_budget * min(STEPS_PER_EPISODE[env], spec.env.max_episode_steps)
+    practice = 0
+    if spec.method in ("one-step", "iterative"):
+        practice += spec.practice.initial_steps
+    if spec.method == "shared":
+        practice += s.shared_initial_practice
+    if spec.method in ("iterative", "shared"):
+        rounds = min(s.n_iter, max(0, s.rl_budget // s.iteration_rl - 1))
+        practice += rounds * spec.practice.iteration_steps
+    collect = spec.practice.memory_size if spec.method in ("one-step", "iterative") else 0
+    return (
+        steps * SECONDS_PER_ENV_STEP[env]
+        + practice * SECONDS_PER_PRACTICE_STEP[env]
+        + collect * 0.0005
+    )
+
+
+def _fmt_duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "-"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+@app.command("list")
+@_handle
+def list_figures(profile: Profile = "paper") -> None:
+    """Every figure and table id with its runs and an estimated cost per seed."""
+    profile = _profile(profile)
+    table = Table(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
+    for col in ("id", "what", "runs", "runnable", "est. cost / seed"):
+        table.add_column(col)
+    for fig in experiments.FIGURES.values():
+        runs = (
+            ", ".join(f"{e}/{m}" for e, m in fig.run_keys())
+            if experiments.needs_runs(fig)
+            else "none"
+        )
+        cost: float | None = 0.0
+        if experiments.needs_runs(fig) and fig.kind == "reward":
+            ests = [estimate_seconds(s) for s in fig.specs(profile)]
+            cost = None if any(e is None for e in ests) else sum(e for e in ests if e is not None)
+        elif experiments.needs_runs(fig):
+            cost = None
+        runnable = "yes" if fig.runnable else "Atari (later)"
+        table.add_row(fig.id, fig.title, runs, runnable, _fmt_duration(cost))
+    out.print(table)
+
+
+@app.command()
+@_handle
+def show(
+    target: Annotated[str, typer.Argument(help="A figure id, e.g. fig5.5.")],
+    profile: Profile = "paper",
+    set_: SetOpt = None,
+) -> None:
+    """Print the resolved spec of every run of TARGET, one `key = value` per line."""
+    fig = experiments.get_figure(target)
+    specs = fig.specs(_profile(profile), parse_overrides(set_ or []))
+    if not specs:
+        out.print(f"# {fig.id}: needs no runs", markup=False)
+    for spec in specs:
+        out.print(
+            f"# {fig.id} {spec.env.id}/{spec.method} config_hash={spec.config_hash}",
+            markup=False,
+        )
+        for key, value in flatten(spec).items():
+            out.print(f"{key} = {format_value(value)}", markup=False, highlight=False)
+        out.print("")
+
+
+# -- run -------------------------------------------------------------------------------------
+
+
+class RichReporter:
+    """Progress bars for the engine: the run, its phase, and the episode returns."""
+
+    def __init__(self, progress: Progress, overall: TaskID, label: str) -> None:
+        self.progress = progress
+        self.overall = overall
+        self.label = label
+        self.task: TaskID | None = None
+        self.last_return = ""
+
+    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+        if self.task is not None:
+            self.progress.remove_task(self.task)
+        desc = f"{self.label} [{index + 1}/{count}] {name}"
+        self.task = self.progress.add_task(desc, total=max(total, 1) if total else 1)
+        if not total:
+            self.progress.update(self.task, completed=1)
+
+    def advance(self, amount: int = 1) -> None:
+        if self.task is not None:
+            self.progress.advance(self.task, amount)
+
+    def episode_done(self, row: dict[str, Any]) -> None:
+        if self.task is not None and row["episode"] % 5 == 0:
+            self.progress.update(
+                self.task,
+                description=f"{self.label} ep {row['episode']} return {row['return']:.0f}",
+            )
+
+    def close(self) -> None:
+        if self.task is not None:
+            self.progress.remove_task(self.task)
+            self.task = None
+
+
+def plan_runs(
+    targets: list[str], profile: str, overrides: dict[str, str], seeds: list[int]
+) -> list[tuple[RunSpec, int]]:
+    figs = experiments.expand_targets(targets)
+    plan: list[tuple[RunSpec, int]] = []
+    seen = set()
+    for fig in figs:
+        if not experiments.needs_runs(fig):
+            continue
+        if not fig.runnable:
+            if len(figs) == 1 or "all" not in targets:
+                raise UsageError(
+                    f"{fig.id}: needs the Atari environments, not runnable in this version "
+                    f"(runnable: fig5.5, fig5.10, fig6.1)"
+                )
+            continue
+        for spec in fig.specs(profile, overrides):
+            for seed in seeds:
+                key = (spec.config_hash, seed)
+                if key not in seen:
+                    seen.add(key)
+                    plan.append((spec, seed))
+    return plan
+
+
+@app.command()
+@_handle
+def run(
+    targets: Annotated[list[str], typer.Argument(help="Figure ids, or all.")],
+    seeds: Annotated[int, typer.Option("--seeds", help="Run seeds 0..N-1.")] = 1,
+    profile: Profile = "paper",
+    results_dir: ResultsDir = Path("results"),
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    set_: SetOpt = None,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
+) -> None:
+    """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed."""
+    from practicecli.engine import resolve_device, run_one
+
+    profile = _profile(profile)
+    seed_list = _seeds(seeds)
+    if precision not in PRECISIONS:
+        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+    if device not in ("auto", "cpu", "cuda"):
+        raise UsageError(f"--device {device}: unknown (valid: auto, cpu, cuda)")
+    overrides = parse_overrides(set_ or [])
+    if precision != "fp32":
+        overrides = {"precision": precision, **overrides}
+    plan = plan_runs(targets, profile, overrides, seed_list)
+    results = store.Store(results_dir)
+    if dry_run:
+        _print_plan(plan, results)
+        return
+    dev = resolve_device(device)
+    results.ensure_writable()
+    summary = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+    ) as progress:
+        overall = progress.add_task(f"runs ({profile})", total=len(plan))
+        for spec, seed in plan:
+            label = f"{spec.env.id}/{spec.method} seed {seed}"
+            reporter = RichReporter(progress, overall, label)
+            t0 = time.monotonic()
+            result = run_one(spec, seed, results, dev, reporter)
+            reporter.close()
+            progress.advance(overall)
+            summary.append((spec, seed, result, time.monotonic() - t0))
+    table = Table(title=f"Runs in {results_dir} (profile {profile}, device {dev})")
+    for col in ("run", "status", "episodes", "RL steps", "interactions", "final return", "wall"):
+        table.add_column(col)
+    for spec, seed, r, spent in summary:
+        table.add_row(
+            f"{spec.env.id}/{spec.method} s{seed} {spec.config_hash}",
+            r.status,
+            str(r.episodes),
+            str(r.env_steps),
+            str(r.env_interactions),
+            "-" if r.final_return is None else f"{r.final_return:.1f}",
+            _fmt_duration(r.wall_s if r.status == "skipped" else spent),
+        )
+    out.print(table)
+
+
+def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store) -> None:
+    table = Table(title="Plan (dry run)")
+    for col in ("run", "seed", "config", "state", "est. time"):
+        table.add_column(col)
+    total = 0.0
+    for spec, seed in plan:
+        m = results.read_manifest(results.run_dir(spec, seed)) if results.runs.is_dir() else None
+        state = "new" if m is None else ("skip (done)" if m["status"] == "done" else "resume")
+        est = estimate_seconds(spec) if state != "skip (done)" else 0.0
+        total += est or 0.0
+        table.add_row(
+            f"{spec.env.id}/{spec.method}", str(seed), spec.config_hash, state, _fmt_duration(est)
+        )
+    out.print(table)
+    out.print(f"{len(plan)} runs, estimated {_fmt_duration(total)} on a 2-core CPU")
+
+
+# -- plot / compare / aggregate / report ----------------------------------------------------------
+
+
+@app.command()
+@_handle
+def plot(
+    targets: Annotated[list[str], typer.Argument(help="Figure ids, or all.")],
+    results_dir: ResultsDir = Path("results"),
+    figures_dir: Annotated[Path, typer.Option("--figures-dir", help="Where to write.")] = Path(
+        "figures"
+    ),
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
+    set_: SetOpt = None,
+) -> None:
+    """Draw figures and tables from the runs in the store (PNG and PDF)."""
+    if profile is not None:
+        _profile(profile)
+    overrides = parse_overrides(set_ or [])
+    figs = experiments.expand_targets(targets)
+    results = store.Store(results_dir)
+    results.check_schema()
+    failed = []
+    for fig in figs:
+        try:
+            drawn = figures.draw(fig, results, figures_dir, profile, overrides)
+        except PracticeError as exc:
+            failed.append(fig.id)
+            err.print(f"error: {exc}", markup=False, soft_wrap=True)
+            continue
+        files = ", ".join(str(p) for p in drawn.files)
+        prof = f" (profile {drawn.profile})" if drawn.profile else ""
+        out.print(f"{fig.id}{prof}: {files}", markup=False)
+    if failed:
+        err.print(
+            f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}", markup=False
+        )
+        raise typer.Exit(1)
+
+
+def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]:
+    rows = []
+    for m in metrics:
+        t = m.time_to_threshold
+        rows.append(
+            {
+                "env": m.env,
+                "method": m.method,
+                "seeds": m.seeds,
+                f"to_threshold_median_{m.time_unit.replace(' ', '_')}": _num(t.median),
+                "to_threshold_ci_low": _num(t.low),
+                "to_threshold_ci_high": _num(t.high),
+                "reached_fraction": t.reached,
+                "final_mean": m.final_mean,
+                "final_ci_low": m.final_low,
+                "final_ci_high": m.final_high,
+                "auc_mean_return": m.auc,
+                "iqm_final": m.iqm_final,
+                "p_improvement_vs_first": m.poi,
+                "p_improvement_ci_low": m.poi_low,
+                "p_improvement_ci_high": m.poi_high,
+                "env_interactions": m.env_interactions,
+                "env_steps": m.env_steps,
+            }
+        )
+    return rows
+
+
+def _num(v: float) -> float | str:
+    return "inf" if v == float("inf") else v
+
+
+def _fmt_time(t: Any) -> str:
+    def f(v: float) -> str:
+        return "not reached" if v == float("inf") else f"{v:.0f}"
+
+    return f"{f(t.median)} [{f(t.low)}, {f(t.high)}] ({t.reached:.0%} reached)"
+
+
+def _find_compare_runs(
+    results: store.Store,
+    methods: list[str],
+    env: str | None,
+    profile: str | None,
+    overrides: dict[str, str],
+) -> dict[str, list[analysis.MethodRuns]]:
+    """Finished runs per environment for the named methods."""
+    from practicecli.config import MAZE_ENVS
+
+    envs = [env] if env else list(MAZE_ENVS)
+    found: dict[str, list[analysis.MethodRuns]] = {}
+    missing = []
+    for e in envs:
+        fig = experiments.Figure(
+            "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
+        )
+        fr = analysis.load_figure_runs(results, fig, profile, overrides)
+        if fr.runs and not fr.missing:
+            found[e] = [fr.runs[(e, m)] for m in methods]
+        elif env:
+            missing += [f"{a}/{b}" for a, b in fr.missing]
+    if not found:
+        which = (
+            ", ".join(missing) if missing else ", ".join(f"{e}/{m}" for e in envs for m in methods)
+        )
+        raise PracticeError(
+            f"no finished runs for {which} in {results.root}; make them with "
+            f"`practice run fig5.10 --seeds 5 --profile quick` (or fig5.5 for maze8 base/one-step)"
+        )
+    return found
+
+
+@app.command()
+@_handle
+def compare(
+    methods: Annotated[list[str], typer.Argument(help=f"Methods: {', '.join(METHODS)}.")],
+    env: Annotated[
+        str | None, typer.Option("--env", help="maze8 or maze16 (default: both).")
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="table, json, csv or markdown.")] = "table",
+    set_: SetOpt = None,
+) -> None:
+    """Compare methods per environment: time to threshold, final return, AUC, IQM, P(>first)."""
+    for m in methods:
+        if m not in METHODS:
+            raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
+    if fmt not in ("table", "json", "csv", "markdown"):
+        raise UsageError(f"--format {fmt}: unknown (valid: table, json, csv, markdown)")
+    from practicecli.config import ENVS, MAZE_ENVS
+
+    if env is not None and env not in ENVS:
+        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+    if env is not None and env not in MAZE_ENVS:
+        raise UsageError(
+            f"--env {env}: Atari runs arrive in a later version (valid: maze8, maze16)"
+        )
+    if profile is not None:
+        _profile(profile)
+    results = store.Store(results_dir)
+    found = _find_compare_runs(results, methods, env, profile, parse_overrides(set_ or []))
+    metrics_by_env = {e: analysis.compare_methods(runs, threshold=0.0) for e, runs in found.items()}
+    all_rows = [row for ms in metrics_by_env.values() for row in _metrics_rows(ms)]
+    if fmt == "json":
+        out.print_json(json.dumps(all_rows))
+        return
+    if fmt == "csv":
+        import pandas as pd
+
+        sys.stdout.write(pd.DataFrame(all_rows).to_csv(index=False))
+        return
+    for e, runs in found.items():
+        metrics = metrics_by_env[e]
+        prof = runs[0].spec.profile
+        headers = [
+            "method",
+            "seeds",
+            "episodes to 0 (median [95% CI])",
+            "final return [95% CI]",
+            "AUC",
+            "IQM final",
+            f"P(> {methods[0]})",
+            "interactions",
+        ]
+        body = [
+            [
+                m.method,
+                str(m.seeds),
+                _fmt_time(m.time_to_threshold),
+                f"{m.final_mean:.1f} [{m.final_low:.1f}, {m.final_high:.1f}]",
+                f"{m.auc:.1f}",
+                f"{m.iqm_final:.1f}",
+                f"{m.poi:.2f} [{m.poi_low:.2f}, {m.poi_high:.2f}]",
+                f"{m.env_interactions:.0f}",
+            ]
+            for m in metrics
+        ]
+        title = f"{e} (profile {prof}; threshold 0 on the 10-episode moving average)"
+        if fmt == "markdown":
+            out.print(f"**{title}**\n", markup=False)
+            out.print("| " + " | ".join(headers) + " |", markup=False)
+            out.print("|" + " --- |" * len(headers), markup=False)
+            for row in body:
+                out.print("| " + " | ".join(row) + " |", markup=False)
+            out.print("")
+        else:
+            table = Table(title=title)
+            for h in headers:
+                table.add_column(h)
+            for row in body:
+                table.add_row(*row)
+            out.print(table)
+
+
+@app.command()
+@_handle
+def aggregate(
+    targets: Annotated[list[str] | None, typer.Argument(help="Figure ids, or all.")] = None,
+    results_dir: ResultsDir = Path("results"),
+    profile: Annotated[str | None, typer.Option("--profile")] = None,
+) -> None:
+    """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
+    from practicecli import aggregate as agg
+
+    figs = experiments.expand_targets(targets or ["all"])
+    results = store.Store(results_dir)
+    results.check_schema()
+    written, failed = agg.aggregate_figures(results, figs, profile, err)
+    for path in written:
+        out.print(str(path), markup=False)
+    if failed and not written:
+        raise typer.Exit(1)
+
+
+@app.command()
+@_handle
+def report(
+    results_dir: ResultsDir = Path("results"),
+    output: Annotated[Path | None, typer.Option("--output", help="Write markdown here.")] = None,
+    profile: Annotated[str | None, typer.Option("--profile")] = None,
+) -> None:
+    """A markdown report: each claim of the thesis with our numbers and a verdict."""
+    from practicecli import report as rep
+
+    results = store.Store(results_dir)
+    results.check_schema()
+    text = rep.build_report(results, profile)
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        store.write_text(output, text)
+        out.print(f"wrote {output}", markup=False)
+
+
+try:  # Typer >= 0.26 vendors click; older versions depend on it.
+    from typer._click.exceptions import UsageError as ClickUsageError
+except ImportError:  # pragma: no cover
+    from click.exceptions import UsageError as ClickUsageError  # type: ignore[no-redef]
+
+
+def main() -> None:
+    """Console entry point: Typer's own usage errors also become one line, exit 2."""
+    try:
+        rc = app(standalone_mode=False)
+    except ClickUsageError as exc:
+        hint = f" (see `practice {exc.ctx.info_name} --help`)" if exc.ctx else ""
+        err.print(f"error: {exc.format_message()}{hint}", markup=False, soft_wrap=True)
+        sys.exit(2)
+    except typer.Abort:
+        err.print("interrupted; rerun the same command to continue", markup=False)
+        sys.exit(130)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    sys.exit(rc if isinstance(rc, int) else 0)

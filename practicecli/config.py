@@ -1,0 +1,492 @@
+"""Typed, frozen experiment specs: every hyperparameter of Tables 5.1 and 5.2.
+
+A ``RunSpec`` is one (environment, method, configuration); with a seed it is a run.
+Its content hash (``config_hash``) is the run's identity: change any field that can
+change a result and the run is a new one. Every field can be overridden from the
+command line as ``--set section.field=value`` (``practice show`` prints the keys).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args, get_origin
+
+from practicecli.errors import UsageError
+
+METHODS = ("base", "one-step", "iterative", "shared")
+MAZE_ENVS = ("maze8", "maze16")
+ATARI_ENVS = ("pong", "breakout", "freeway")
+ENVS = MAZE_ENVS + ATARI_ENVS
+PROFILES = ("paper", "quick", "smoke")
+PRECISIONS = ("fp32", "bf16")
+LAYERS = ("conv1", "conv2", "conv3", "fc")
+CONV = ("conv1", "conv2", "conv3")
+DENSE = ("fc",)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Which environment, and which layout for the maze."""
+
+    id: str = "maze8"
+    """Environment: maze8, maze16 (Visual Maze), pong, breakout, freeway (Atari)."""
+    map_file: str | None = None
+    """Maze only: a text map to use instead of the shipped default layout."""
+    layout_seed: int | None = None
+    """Maze only: draw a random solvable layout with this seed instead of the default."""
+    max_episode_steps: int = 500  # env steps
+    """Episodes are truncated after this many moves (500 in the thesis)."""
+
+
+@dataclass(frozen=True)
+class EpsilonConfig:
+    """The ε-greedy exploration schedule of the RL phases."""
+
+    kind: Literal["exponential", "linear"] = "exponential"
+    """exponential: ε = start * decay**episode (Table 5.1); linear: start → end over decay_steps."""
+    start: float = 1.0
+    """ε at the first RL episode or step."""
+    end: float = 0.0
+    """Lower bound of ε (linear: its final value)."""
+    decay: float = 0.99  # per RL episode
+    """exponential only: factor applied per RL episode."""
+    decay_steps: int = 1_000_000  # RL env steps
+    """linear only: RL env steps from start to end."""
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """The RL training phases: DQN with Huber loss, RMSprop and a target network."""
+
+    batch_size: int = 50  # transitions
+    """Minibatch size of each DQN update."""
+    replay_capacity: int = 1_000  # transitions
+    """RL replay memory size."""
+    gamma: float = 0.9
+    """Discount factor."""
+    lr: float = 1e-3
+    """RMSprop learning rate."""
+    rmsprop_alpha: float = 0.99
+    """RMSprop smoothing constant (PyTorch's default; the thesis is silent)."""
+    rmsprop_eps: float = 1e-8
+    """RMSprop epsilon (PyTorch's default; the thesis is silent)."""
+    huber_delta: float = 1.0
+    """δ of the Huber loss (Eq. 4.1)."""
+    target_update_env_steps: int = 1  # env steps
+    """Copy the online network into the target network every this many env steps."""
+    learning_starts: int = 50  # env steps
+    """No update before the replay holds this many transitions."""
+    train_every: int = 1  # env steps
+    """One DQN update every this many env steps."""
+    epsilon: EpsilonConfig = field(default_factory=EpsilonConfig)
+    """Exploration schedule."""
+
+
+@dataclass(frozen=True)
+class PracticeConfig:
+    """The practice phases: predict Δs = s' - s for every action, MSE on the taken slice."""
+
+    batch_size: int = 50  # transitions
+    """Minibatch size of each practice update."""
+    lr: float = 1e-4
+    """Adam learning rate."""
+    memory_size: int = 10_000  # transitions
+    """n_pr: random-action transitions collected for the practice memory."""
+    initial_steps: int = 10_000  # gradient steps
+    """d_pr(0): gradient steps of the initial practice."""
+    iteration_steps: int = 1_000  # gradient steps
+    """d_pr(k), k >= 1: gradient steps of each short practice."""
+    target: Literal["stack", "last_frame"] = "stack"
+    """Δs over the whole observation (stack) or only its newest frame (Atari)."""
+    head: Literal["taken", "full"] = "taken"
+    """Compute only the taken action's slice of the head, or every action's (equal loss)."""
+
+
+@dataclass(frozen=True)
+class ScheduleConfig:
+    """Budgets and layer transfers of the phase schedules (Chapter 4)."""
+
+    rl_budget: int = 300  # RL episodes or RL env steps, see budget_unit
+    """d_tr(0): RL training budget, the same for every method of a figure."""
+    budget_unit: Literal["episodes", "env_steps"] = "episodes"
+    """Unit of rl_budget, iteration_rl and shared_initial_rl."""
+    n_iter: int = 20
+    """N_iter: cap on the short RL/practice iterations (iterative, shared)."""
+    iteration_rl: int = 20  # budget_unit
+    """d_tr(k): RL training per iteration."""
+    shared_initial_rl: int = 20  # budget_unit
+    """d_itr(0): RL training before the delayed practice of `shared`."""
+    shared_initial_practice: int = 2_500  # gradient steps
+    """d_pr(0) of `shared`: gradient steps of the delayed practice."""
+    initial_transfer: tuple[str, ...] = CONV
+    """Layers copied after the initial practice (Θ_pr(0))."""
+    iteration_transfer: tuple[str, ...] = DENSE
+    """Layers moved between the networks in each iteration (Eq. 4.2, 4.3)."""
+    iteration_frozen: tuple[str, ...] = CONV
+    """Layers locked after the initial transfer in iterative and shared."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One environment and method with all its hyperparameters."""
+
+    env: EnvConfig
+    """The environment."""
+    method: str
+    """base, one-step, iterative or shared."""
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """RL training."""
+    practice: PracticeConfig = field(default_factory=PracticeConfig)
+    """Practice."""
+    schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
+    """Budgets and transfers."""
+    precision: Literal["fp32", "bf16"] = "fp32"
+    """Arithmetic of the forward and backward passes (bf16: autocast)."""
+    profile: str = "paper"
+    """Which profile the spec was resolved from (a label, not part of the hash)."""
+    checkpoint_interval_s: float = 600.0  # seconds of wall time
+    """Checkpoint at least this often (and at phase ends); not part of the hash."""
+    log_interval: int = 100  # env steps or gradient steps
+    """Step-level logs (losses, ε) are averaged over this many steps."""
+
+    @property
+    def config_hash(self) -> str:
+        return config_hash(self)
+
+
+# Fields that cannot change a result: left out of the content hash.
+HASH_EXCLUDED = {"profile", "checkpoint_interval_s"}
+# Fields fixed by the figure: `--set` may not change them.
+IDENTITY_KEYS = {"env.id", "method"}
+
+
+def to_dict(spec: Any) -> dict[str, Any]:
+    return dataclasses.asdict(spec)
+
+
+def config_hash(spec: RunSpec) -> str:
+    """sha256 over the canonical JSON of every field that can change a result."""
+    d = to_dict(spec)
+    for key in HASH_EXCLUDED:
+        d.pop(key, None)
+    blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def from_dict(d: dict[str, Any]) -> RunSpec:
+    """Rebuild a spec from ``to_dict`` output (a manifest)."""
+
+    def build(cls: Any, values: dict[str, Any]) -> Any:
+        hints = typing.get_type_hints(cls)
+        kwargs = {}
+        for f in dataclasses.fields(cls):
+            if f.name not in values:
+                continue
+            v = values[f.name]
+            t = hints[f.name]
+            if dataclasses.is_dataclass(t):
+                v = build(t, v)
+            elif get_origin(t) is tuple:
+                v = tuple(v)
+            kwargs[f.name] = v
+        return cls(**kwargs)
+
+    return typing.cast(RunSpec, build(RunSpec, d))
+
+
+def flatten(spec: Any, prefix: str = "") -> dict[str, Any]:
+    """``{"dqn.lr": 0.001, ...}``: every leaf field under the key that ``--set`` takes."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(spec):
+        v = getattr(spec, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def format_value(v: Any) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, tuple):
+        return ",".join(str(x) for x in v)
+    return str(v)
+
+
+def _field_type(cls: Any, path: list[str]) -> Any:
+    hints = typing.get_type_hints(cls)
+    t = hints[path[0]]
+    if len(path) == 1:
+        return t
+    return _field_type(t, path[1:])
+
+
+def _parse(key: str, raw: str, t: Any) -> Any:
+    origin = get_origin(t)
+    args = get_args(t)
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        if raw.lower() in ("none", "null", ""):
+            return None
+        return _parse(key, raw, inner[0])
+    if origin is Literal:
+        if raw not in args:
+            choices = ", ".join(str(a) for a in args)
+            raise UsageError(f"--set {key}={raw}: invalid value {raw!r} (valid: {choices})")
+        return raw
+    if origin is tuple:
+        items = tuple(x.strip() for x in raw.split(",") if x.strip())
+        bad = [x for x in items if x not in LAYERS]
+        if bad:
+            raise UsageError(
+                f"--set {key}={raw}: unknown layer {bad[0]!r} (valid: {', '.join(LAYERS)})"
+            )
+        return items
+    if t is bool:
+        if raw.lower() in ("true", "1", "yes"):
+            return True
+        if raw.lower() in ("false", "0", "no"):
+            return False
+        raise UsageError(f"--set {key}={raw}: expected true or false")
+    if t is int:
+        try:
+            f = float(raw.replace("_", ""))
+        except ValueError:
+            raise UsageError(f"--set {key}={raw}: expected an integer, got {raw!r}") from None
+        if not f.is_integer():
+            raise UsageError(f"--set {key}={raw}: expected an integer, got {raw!r}")
+        return int(f)
+    if t is float:
+        try:
+            return float(raw)
+        except ValueError:
+            raise UsageError(f"--set {key}={raw}: expected a number, got {raw!r}") from None
+    if t is str:
+        return raw
+    raise UsageError(f"--set {key}: cannot set a field of type {t}")
+
+
+def _replace_path(obj: Any, path: list[str], value: Any) -> Any:
+    if len(path) == 1:
+        return dataclasses.replace(obj, **{path[0]: value})
+    child = getattr(obj, path[0])
+    return dataclasses.replace(obj, **{path[0]: _replace_path(child, path[1:], value)})
+
+
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """``["dqn.lr=1e-3", ...]`` -> ``{"dqn.lr": "1e-3"}``; keys are checked by apply."""
+    out: dict[str, str] = {}
+    for item in items:
+        if "=" not in item:
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE, for example dqn.lr=0.001")
+        key, raw = item.split("=", 1)
+        out[key.strip()] = raw.strip()
+    return out
+
+
+def apply_overrides(spec: RunSpec, overrides: dict[str, str]) -> RunSpec:
+    """Set fields by dotted key, parsed against the field's type, then validate."""
+    valid = flatten(spec)
+    for key, raw in overrides.items():
+        if key in IDENTITY_KEYS:
+            raise UsageError(f"--set {key}: fixed by the figure; choose another target instead")
+        if key not in valid:
+            raise UsageError(
+                f"--set {key}: unknown key (valid keys: `practice show TARGET` lists them, "
+                f"e.g. {', '.join(list(valid)[2:6])})"
+            )
+        t = _field_type(RunSpec, key.split("."))
+        spec = _replace_path(spec, key.split("."), _parse(key, raw, t))
+    validate(spec)
+    return spec
+
+
+def validate(spec: RunSpec) -> None:
+    """Range checks: name the key, the bad value and what is allowed."""
+
+    def need(ok: bool, key: str, what: str) -> None:
+        if not ok:
+            value = format_value(flatten(spec)[key])
+            raise UsageError(f"{key}={value} is out of range: {what}")
+
+    if spec.env.id not in ENVS:
+        raise UsageError(f"unknown environment {spec.env.id!r} (valid: {', '.join(ENVS)})")
+    if spec.method not in METHODS:
+        raise UsageError(f"unknown method {spec.method!r} (valid: {', '.join(METHODS)})")
+    d, p, s = spec.dqn, spec.practice, spec.schedule
+    for key, val in (("dqn.lr", d.lr), ("practice.lr", p.lr)):
+        need(val > 0, key, "the learning rate must be > 0")
+    need(0 <= d.gamma <= 1, "dqn.gamma", "the discount must be in [0, 1]")
+    need(d.huber_delta > 0, "dqn.huber_delta", "must be > 0")
+    need(d.replay_capacity >= 1, "dqn.replay_capacity", "must be >= 1")
+    need(d.batch_size >= 1, "dqn.batch_size", "must be >= 1")
+    need(
+        d.batch_size <= d.replay_capacity,
+        "dqn.batch_size",
+        f"the batch must not exceed dqn.replay_capacity={d.replay_capacity}",
+    )
+    need(d.rmsprop_alpha > 0 and d.rmsprop_alpha < 1, "dqn.rmsprop_alpha", "must be in (0, 1)")
+    need(d.rmsprop_eps > 0, "dqn.rmsprop_eps", "must be > 0")
+    need(d.target_update_env_steps >= 1, "dqn.target_update_env_steps", "must be >= 1")
+    need(d.train_every >= 1, "dqn.train_every", "must be >= 1")
+    need(d.learning_starts >= d.batch_size, "dqn.learning_starts", "must be >= dqn.batch_size")
+    e = d.epsilon
+    need(0 <= e.start <= 1, "dqn.epsilon.start", "must be in [0, 1]")
+    need(0 <= e.end <= e.start, "dqn.epsilon.end", "must be in [0, dqn.epsilon.start]")
+    need(0 < e.decay <= 1, "dqn.epsilon.decay", "must be in (0, 1]")
+    need(e.decay_steps >= 1, "dqn.epsilon.decay_steps", "must be >= 1")
+    need(p.batch_size >= 1, "practice.batch_size", "must be >= 1")
+    need(p.memory_size >= 1, "practice.memory_size", "must be >= 1")
+    if spec.method in ("one-step", "iterative"):
+        need(
+            p.batch_size <= p.memory_size,
+            "practice.batch_size",
+            f"the batch must not exceed practice.memory_size={p.memory_size}",
+        )
+    if spec.method == "shared":
+        need(
+            p.batch_size <= d.replay_capacity,
+            "practice.batch_size",
+            f"shared practice draws from the replay (dqn.replay_capacity={d.replay_capacity})",
+        )
+    need(p.initial_steps >= 0, "practice.initial_steps", "must be >= 0")
+    need(p.iteration_steps >= 0, "practice.iteration_steps", "must be >= 0")
+    need(s.rl_budget >= 1, "schedule.rl_budget", "must be >= 1")
+    need(s.n_iter >= 0, "schedule.n_iter", "must be >= 0")
+    need(s.iteration_rl >= 1, "schedule.iteration_rl", "must be >= 1")
+    need(s.shared_initial_rl >= 1, "schedule.shared_initial_rl", "must be >= 1")
+    need(s.shared_initial_practice >= 0, "schedule.shared_initial_practice", "must be >= 0")
+    need(spec.env.max_episode_steps >= 1, "env.max_episode_steps", "must be >= 1")
+    need(spec.checkpoint_interval_s > 0, "checkpoint_interval_s", "must be > 0")
+    need(spec.log_interval >= 1, "log_interval", "must be >= 1")
+    if spec.env.map_file is not None and spec.env.layout_seed is not None:
+        raise UsageError("env.map_file and env.layout_seed: give one or the other, not both")
+
+
+# ---------------------------------------------------------------------------------------
+# Profiles. `paper` is the thesis; the others shrink budgets only.
+
+
+def paper_spec(env: str, method: str) -> RunSpec:
+    """The thesis's numbers for one environment and method (SPEC.md's table)."""
+    if env not in ENVS:
+        raise UsageError(f"unknown environment {env!r} (valid: {', '.join(ENVS)})")
+    if method not in METHODS:
+        raise UsageError(f"unknown method {method!r} (valid: {', '.join(METHODS)})")
+    if env in MAZE_ENVS:
+        return RunSpec(env=EnvConfig(id=env), method=method)
+    # Atari (Table 5.2, Sections 5.3-5.5): listed now, runnable with the Atari issue.
+    eps_steps = 1_000_000 if method == "base" else 250_000
+    return RunSpec(
+        env=EnvConfig(id=env, max_episode_steps=108_000),
+        method=method,
+        dqn=DQNConfig(
+            batch_size=64,
+            replay_capacity=1_000_000,
+            gamma=0.99,
+            lr=1e-4,
+            target_update_env_steps=10_000,
+            learning_starts=10_000,
+            train_every=4,
+            epsilon=EpsilonConfig(kind="linear", start=1.0, end=0.1, decay_steps=eps_steps),
+        ),
+        practice=PracticeConfig(
+            batch_size=64,
+            lr=1e-3,
+            memory_size=100_000,
+            initial_steps=1_000_000,
+            iteration_steps=100,
+        ),
+        schedule=ScheduleConfig(
+            rl_budget=2_000_000,
+            budget_unit="env_steps",
+            n_iter=40,
+            iteration_rl=500_000,
+            shared_initial_rl=500_000,
+            shared_initial_practice=250_000,
+            iteration_frozen=(),
+        ),
+    )
+
+
+QUICK_EPS_DECAY = 0.99**3  # per episode: 100 quick episodes span the paper's 300
+
+
+def _shrink(spec: RunSpec, profile: str) -> RunSpec:
+    if profile == "paper":
+        return spec
+    maze = spec.env.id in MAZE_ENVS
+    if profile == "quick" and maze:
+        # A third of the RL budget with the ε schedule compressed to match (ε at the
+        # last episode is the paper's 0.99**300), episodes cut at 150 moves (the
+        # shortest paths are 14 and 22), and a tenth of the practice data and steps.
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            env=dataclasses.replace(spec.env, max_episode_steps=150),
+            dqn=dataclasses.replace(
+                spec.dqn, epsilon=dataclasses.replace(spec.dqn.epsilon, decay=QUICK_EPS_DECAY)
+            ),
+            practice=dataclasses.replace(
+                spec.practice, memory_size=1_000, initial_steps=300, iteration_steps=30
+            ),
+            schedule=dataclasses.replace(
+                spec.schedule,
+                rl_budget=100,
+                iteration_rl=7,
+                shared_initial_rl=7,
+                shared_initial_practice=75,
+            ),
+            checkpoint_interval_s=120.0,
+        )
+    if profile == "smoke" and maze:
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            env=dataclasses.replace(spec.env, max_episode_steps=40),
+            practice=dataclasses.replace(
+                spec.practice, memory_size=200, initial_steps=4, iteration_steps=2
+            ),
+            schedule=dataclasses.replace(
+                spec.schedule,
+                rl_budget=6,
+                n_iter=2,
+                iteration_rl=2,
+                shared_initial_rl=2,
+                shared_initial_practice=2,
+            ),
+            log_interval=10,
+        )
+    # Atari profiles arrive with the Atari issue; shrink generously for listing.
+    scale = 100 if profile == "quick" else 10_000
+    s = spec.schedule
+    return dataclasses.replace(
+        spec,
+        profile=profile,
+        schedule=dataclasses.replace(
+            s,
+            rl_budget=max(1, s.rl_budget // scale),
+            iteration_rl=max(1, s.iteration_rl // scale),
+            shared_initial_rl=max(1, s.shared_initial_rl // scale),
+        ),
+    )
+
+
+def resolve(
+    env: str, method: str, profile: str, overrides: dict[str, str] | None = None
+) -> RunSpec:
+    """Paper numbers, shrunk by the profile, then the user's ``--set`` overrides."""
+    if profile not in PROFILES:
+        raise UsageError(f"unknown profile {profile!r} (valid: {', '.join(PROFILES)})")
+    spec = _shrink(paper_spec(env, method), profile)
+    spec = apply_overrides(spec, overrides or {})
+    return spec

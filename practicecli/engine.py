@@ -1,0 +1,665 @@
+"""One engine for every method: it walks a phase schedule (``methods.py``).
+
+A run is a ``RunSpec`` and a seed. The engine owns the networks, the memories, the
+optimizers, the RNGs and the counters; each phase kind is one small method here:
+``_collect``, ``_practice``, ``_transfer``, ``_freeze`` and ``_train``. No method has a
+loop of its own, so the comparison between methods stays controlled.
+
+Resume: the engine checkpoints at phase ends and, by wall time, at RL episode
+boundaries and between practice steps. A checkpoint holds the networks, optimizers,
+memories, every RNG, the counters, the rows so far and the position in the
+schedule; episode rows are always written from the checkpointed list, so rows
+after the last checkpoint are rolled back, never duplicated.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import time
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from practicecli import losses, store
+from practicecli.config import MAZE_ENVS, RunSpec, to_dict
+from practicecli.errors import RunFailure, UsageError
+from practicecli.methods import (
+    Collect,
+    Freeze,
+    Phase,
+    Practice,
+    Train,
+    Transfer,
+    build_schedule,
+    describe,
+    needs_practice_network,
+)
+from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer_layers
+from practicecli.replay import Batch, ReplayMemory
+from practicecli.schedules import epsilon as epsilon_at
+
+CHECKPOINT = "_checkpoint.pt"
+CHECKPOINT_PREV = "_checkpoint.prev.pt"
+
+
+class Reporter(Protocol):
+    """What the engine tells the outside world (the CLI draws progress bars)."""
+
+    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None: ...
+
+    def advance(self, amount: int = 1) -> None: ...
+
+    def episode_done(self, row: dict[str, Any]) -> None: ...
+
+
+class NullReporter:
+    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+        pass
+
+    def advance(self, amount: int = 1) -> None:
+        pass
+
+    def episode_done(self, row: dict[str, Any]) -> None:
+        pass
+
+
+def resolve_device(device: str) -> torch.device:
+    """auto -> cuda if a GPU is visible, else cpu; cuda without a GPU is a usage error."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cpu":
+        return torch.device("cpu")
+    if device == "cuda":
+        if not torch.cuda.is_available():
+            raise UsageError("--device cuda: no CUDA GPU is visible (valid here: auto, cpu)")
+        return torch.device("cuda")
+    raise UsageError(f"unknown device {device!r} (valid: auto, cpu, cuda)")
+
+
+def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
+    """The environment of a spec, through gymnasium's registry."""
+    e = spec.env
+    if e.id in MAZE_ENVS:
+        size = 8 if e.id == "maze8" else 16
+        return gym.make(
+            f"practicecli/VisualMaze-{size}x{size}-v0",
+            max_episode_steps=e.max_episode_steps,
+            map_file=e.map_file,
+            layout_seed=e.layout_seed,
+        )
+    raise UsageError(
+        f"environment {e.id!r} is listed but not runnable in this version "
+        f"(runnable: {', '.join(MAZE_ENVS)})"
+    )
+
+
+@dataclass
+class Counters:
+    """Everything counted during a run, in its units."""
+
+    env_step: int = 0  # RL env steps
+    env_interactions: int = 0  # RL env steps + practice collection env steps
+    episode: int = 0  # RL episodes finished
+    rl_updates: int = 0  # DQN gradient steps
+    practice_updates: int = 0  # practice gradient steps
+    phase: int = 0  # index of the current phase in the schedule
+    phase_progress: int = 0  # episodes, env steps or gradient steps done in the phase
+    wall_s: float = 0.0  # seconds of wall time spent, over all sessions
+    phase_wall_s: dict[str, float] = field(default_factory=dict)  # seconds per phase kind
+
+
+@dataclass
+class RunResult:
+    run_dir: Path
+    status: str  # "done", "skipped" (already done)
+    episodes: int
+    env_steps: int
+    env_interactions: int
+    wall_s: float
+    final_return: float | None
+
+
+class Engine:
+    """Runs one (spec, seed) to completion, resuming from a checkpoint if there is one."""
+
+    def __init__(
+        self,
+        spec: RunSpec,
+        seed: int,
+        run_dir: Path,
+        device: torch.device,
+        reporter: Reporter | None = None,
+    ) -> None:
+        self.spec = spec
+        self.seed = seed
+        self.run_dir = run_dir
+        self.device = device
+        self.reporter: Reporter = reporter or NullReporter()
+        self.schedule: list[Phase] = build_schedule(spec)
+        self.counters = Counters()
+        practices = [i for i, p in enumerate(self.schedule) if isinstance(p, Practice)]
+        self._first_practice = practices[0] if practices else -1
+        self.rows: list[dict[str, Any]] = []
+        self.step_rows: list[dict[str, Any]] = []
+        self._build()
+
+    # -- construction ----------------------------------------------------------------
+    def _build(self) -> None:
+        spec, seed = self.spec, self.seed
+        torch.manual_seed(seed)
+        act, rep, prc = np.random.SeedSequence(seed).spawn(3)
+        self.act_rng = np.random.default_rng(act)  # ε-greedy and random actions
+        self.replay_rng = np.random.default_rng(rep)  # RL minibatches
+        self.practice_rng = np.random.default_rng(prc)  # practice minibatches
+        self.env = make_env(spec)
+        space = self.env.observation_space
+        assert space.shape is not None
+        self.obs_shape: tuple[int, ...] = tuple(space.shape)  # (H, W, C) uint8
+        h, w, c = self.obs_shape
+        self.num_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
+        dev = self.device
+        self.q_net = QNetwork(c, h, w, self.num_actions).to(dev)
+        self.practice_net: PracticeNetwork | None = None
+        if needs_practice_network(spec):
+            self.practice_net = PracticeNetwork(c, h, w, self.num_actions, (c, h, w)).to(dev)
+        if spec.dqn.target_update_env_steps == 1:
+            # Synced after every step (Table 5.1): the target equals the online network
+            # as it was before the update, so no copy is needed.
+            self.target_net = self.q_net
+        else:
+            self.target_net = QNetwork(c, h, w, self.num_actions).to(dev)
+            self.target_net.load_state_dict(self.q_net.state_dict())
+            self.target_net.requires_grad_(False)
+        for net in (self.q_net, self.target_net, self.practice_net):
+            if net is not None:
+                net.to(memory_format=torch.channels_last)
+        d = spec.dqn
+        self.rl_opt = torch.optim.RMSprop(
+            self.q_net.parameters(), lr=d.lr, alpha=d.rmsprop_alpha, eps=d.rmsprop_eps
+        )
+        self.practice_opt: torch.optim.Adam | None = None
+        if self.practice_net is not None:
+            self.practice_opt = torch.optim.Adam(
+                self.practice_net.parameters(), lr=spec.practice.lr, fused=True
+            )
+        self.replay = ReplayMemory(d.replay_capacity, self.obs_shape)
+        self.practice_memory: ReplayMemory | None = None
+        if any(isinstance(p, Collect) for p in self.schedule):
+            self.practice_memory = ReplayMemory(spec.practice.memory_size, self.obs_shape)
+        self.frozen: tuple[str, ...] = ()
+        # The episode in progress (RL only).
+        self._obs: np.ndarray | None = None
+        self._ep_return = 0.0
+        self._ep_length = 0
+        self._env_seeded = False
+        self._last_ckpt = time.monotonic()
+        self._session_start = time.monotonic()
+        self._wall_at_start = 0.0
+        self._loss_sum = {
+            "rl": torch.zeros((), device=dev),
+            "practice": torch.zeros((), device=dev),
+        }
+        self._loss_n = {"rl": 0, "practice": 0}
+
+    def autocast(self) -> contextlib.AbstractContextManager[Any]:
+        if self.spec.precision == "bf16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    def _to_input(self, obs: np.ndarray) -> torch.Tensor:
+        """uint8 (B, H, W, C) -> float (B, C, H, W) in [0, 1], channels-last in memory."""
+        t = torch.from_numpy(obs).to(self.device, non_blocking=True)
+        return t.permute(0, 3, 1, 2).float().div_(255.0)
+
+    # -- the schedule ----------------------------------------------------------------
+    def run(self) -> RunResult:
+        self._maybe_resume()
+        if self.counters.phase == 0 and self.counters.phase_progress == 0 and not self.rows:
+            self._write_manifest("running")
+        n = len(self.schedule)
+        while self.counters.phase < n:
+            i = self.counters.phase
+            phase = self.schedule[i]
+            t0 = time.monotonic()
+            self._run_phase(i, phase)
+            kind = type(phase).__name__.lower()
+            spent = self.counters.phase_wall_s
+            spent[kind] = spent.get(kind, 0.0) + time.monotonic() - t0
+            self.counters.phase += 1
+            self.counters.phase_progress = 0
+            if i == self._first_practice:
+                self._snapshot("after_initial_practice")
+            if isinstance(phase, Collect) or i == self._first_practice:
+                self._checkpoint()  # the costly phases to redo
+            elif isinstance(phase, (Practice, Train)):
+                self._maybe_checkpoint()
+        self._snapshot("final")
+        self._finish()
+        last = [r["return"] for r in self.rows[-max(1, len(self.rows) // 10) :]]
+        return RunResult(
+            run_dir=self.run_dir,
+            status="done",
+            episodes=self.counters.episode,
+            env_steps=self.counters.env_step,
+            env_interactions=self.counters.env_interactions,
+            wall_s=self._wall(),
+            final_return=float(np.mean(last)) if last else None,
+        )
+
+    def _run_phase(self, index: int, phase: Phase) -> None:
+        n = len(self.schedule)
+        name = describe(phase)
+        if isinstance(phase, Collect):
+            self.reporter.phase_started(index, n, name, phase.transitions, "steps")
+            self._collect(phase)
+        elif isinstance(phase, Practice):
+            self.reporter.phase_started(index, n, name, phase.grad_steps, "updates")
+            self._practice(phase)
+        elif isinstance(phase, Transfer):
+            self.reporter.phase_started(index, n, name, 0, "")
+            self._transfer(phase)
+        elif isinstance(phase, Freeze):
+            self.reporter.phase_started(index, n, name, 0, "")
+            self._freeze(phase)
+        else:
+            unit = "episodes" if phase.unit == "episodes" else "steps"
+            self.reporter.phase_started(index, n, name, phase.amount, unit)
+            self._train(phase)
+
+    # -- phase kinds -----------------------------------------------------------------
+    def _collect(self, phase: Collect) -> None:
+        """Random actions; (s, a, s') into the practice memory; counts as interactions."""
+        assert self.practice_memory is not None
+        env, mem = self.env, self.practice_memory
+        obs = self._reset_env()
+        for _ in range(phase.transitions):
+            action = int(self.act_rng.integers(self.num_actions))
+            nxt, _, term, trunc, _ = env.step(action)
+            mem.add(obs, action, 0.0, nxt, bool(term), bool(trunc))
+            self.counters.env_interactions += 1
+            obs = self._reset_env() if (term or trunc) else nxt
+            self.reporter.advance()
+        self._obs = None  # RL training starts from a fresh episode
+
+    def _practice(self, phase: Practice) -> None:
+        """Adam on MSE(f(s)[a], Δs) (Eq. 3.1); the reward of a shared replay is ignored."""
+        net, opt = self.practice_net, self.practice_opt
+        assert net is not None and opt is not None
+        memory = self.practice_memory if phase.memory == "practice_memory" else self.replay
+        assert memory is not None
+        cfg = self.spec.practice
+        if len(memory) == 0:
+            raise RunFailure("practice memory is empty: nothing to practice on")
+        c = self.counters
+        while c.phase_progress < phase.grad_steps:
+            batch = memory.sample(cfg.batch_size, self.practice_rng)
+            loss = self.practice_loss(batch)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            c.practice_updates += 1
+            c.phase_progress += 1
+            self._log_loss("practice", loss, c.practice_updates, np.nan)
+            self.reporter.advance()
+            if c.phase_progress % 25 == 0 and c.phase_progress < phase.grad_steps:
+                self._maybe_checkpoint()
+
+    def practice_loss(self, batch: Batch) -> torch.Tensor:
+        """The practice loss of one minibatch, through the full or the sliced head."""
+        net = self.practice_net
+        assert net is not None
+        obs_u8 = torch.from_numpy(batch.obs).to(self.device)
+        next_u8 = torch.from_numpy(batch.next_obs).to(self.device)
+        x = obs_u8.permute(0, 3, 1, 2).float().div_(255.0)
+        delta = losses.state_difference(obs_u8, next_u8).permute(0, 3, 1, 2)
+        actions = torch.from_numpy(batch.actions).to(self.device)
+        with self.autocast():
+            if self.spec.practice.head == "taken":
+                pred = net.predict_taken(x, actions)
+            else:
+                pred = net(x)[torch.arange(len(actions), device=self.device), actions]
+        return losses.practice_loss(pred, delta)
+
+    def _transfer(self, phase: Transfer) -> None:
+        nets = {"q": self.q_net, "practice": self.practice_net}
+        src, dst = nets[phase.source], nets[phase.dest]
+        assert src is not None and dst is not None
+        transfer_layers(src, dst, phase.layers)
+        if dst is self.q_net and self.target_net is not self.q_net:
+            self.target_net.load_state_dict(self.q_net.state_dict())
+
+    def _freeze(self, phase: Freeze) -> None:
+        self.frozen = tuple(dict.fromkeys(self.frozen + phase.layers))
+        for net in (self.q_net, self.practice_net):
+            if net is not None:
+                set_frozen(net, phase.layers)
+
+    def _train(self, phase: Train) -> None:
+        """DQN: ε-greedy acting, replay, Huber TD updates, target sync."""
+        c, d = self.counters, self.spec.dqn
+        env = self.env
+        while c.phase_progress < phase.amount:
+            if self._obs is None:
+                self._obs = self._reset_env()
+                self._ep_return, self._ep_length = 0.0, 0
+            eps = epsilon_at(d.epsilon, c.episode, c.env_step)
+            action = self.act(self._obs, eps)
+            nxt, reward, term, trunc, _ = env.step(action)
+            self.replay.add(self._obs, action, float(reward), nxt, bool(term), bool(trunc))
+            c.env_step += 1
+            c.env_interactions += 1
+            self._ep_return += float(reward)
+            self._ep_length += 1
+            if len(self.replay) >= d.learning_starts and c.env_step % d.train_every == 0:
+                loss = self.dqn_update(self.replay.sample(d.batch_size, self.replay_rng))
+                self._log_loss("rl", loss, c.rl_updates, eps)
+            if self.target_net is not self.q_net and c.env_step % d.target_update_env_steps == 0:
+                self.target_net.load_state_dict(self.q_net.state_dict())
+            if phase.unit == "env_steps":
+                c.phase_progress += 1
+                self.reporter.advance()
+            if term or trunc:
+                self._end_episode(eps, bool(term))
+                if phase.unit == "episodes":
+                    c.phase_progress += 1
+                    self.reporter.advance()
+                if c.phase_progress < phase.amount:
+                    self._maybe_checkpoint()
+            else:
+                self._obs = nxt
+
+    def act(self, obs: np.ndarray, eps: float) -> int:
+        """ε-greedy: the random draw comes first, so the RNG stream is the same either way."""
+        if self.act_rng.random() < eps:
+            return int(self.act_rng.integers(self.num_actions))
+        with torch.inference_mode(), self.autocast():
+            q = self.q_net(self._to_input(obs[None]))
+        return int(q.argmax(dim=1).item())
+
+    def dqn_update(self, batch: Batch) -> torch.Tensor:
+        """One DQN gradient step on a minibatch; returns the (detached) loss."""
+        d = self.spec.dqn
+        obs = self._to_input(batch.obs)
+        next_obs = self._to_input(batch.next_obs)
+        actions = torch.from_numpy(batch.actions).to(self.device)
+        rewards = torch.from_numpy(batch.rewards).to(self.device)
+        terminated = torch.from_numpy(batch.terminated).to(self.device)
+        with torch.no_grad(), self.autocast():
+            next_q = self.target_net(next_obs).float()
+        y = losses.td_target(rewards, next_q, terminated, d.gamma)
+        with self.autocast():
+            q = self.q_net(obs).float().gather(1, actions[:, None]).squeeze(1)
+        loss = losses.huber(q, y, d.huber_delta)
+        self.rl_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.rl_opt.step()
+        self.counters.rl_updates += 1
+        return loss.detach()
+
+    # -- episodes and logs ----------------------------------------------------------
+    def _reset_env(self) -> np.ndarray:
+        if not self._env_seeded:
+            obs, _ = self.env.reset(seed=self.seed)
+            self._env_seeded = True
+        else:
+            obs, _ = self.env.reset()
+        return np.asarray(obs)
+
+    def _end_episode(self, eps: float, terminated: bool) -> None:
+        c = self.counters
+        row = {
+            "env": self.spec.env.id,
+            "method": self.spec.method,
+            "config_hash": self.spec.config_hash,
+            "seed": self.seed,
+            "episode": c.episode,
+            "env_step": c.env_step,
+            "env_interactions": c.env_interactions,
+            "return": self._ep_return,
+            "length": self._ep_length,
+            "epsilon": eps,
+            "phase": c.phase,
+            "terminated": terminated,
+        }
+        self.rows.append(row)
+        c.episode += 1
+        self._obs = None
+        self.reporter.episode_done(row)
+
+    def _log_loss(self, kind: str, loss: torch.Tensor, grad_step: int, eps: float) -> None:
+        self._loss_sum[kind] += loss.detach().float()
+        self._loss_n[kind] += 1
+        if self._loss_n[kind] >= self.spec.log_interval:
+            mean = float(self._loss_sum[kind].item()) / self._loss_n[kind]
+            if not np.isfinite(mean):
+                raise RunFailure(
+                    f"run {self.run_dir.name}: the {kind} loss became {mean} at gradient step "
+                    f"{grad_step}; stopped (the last good checkpoint is kept)"
+                )
+            self.step_rows.append(
+                {
+                    "kind": kind,
+                    "phase": self.counters.phase,
+                    "env_step": self.counters.env_step,
+                    "grad_step": grad_step,
+                    "loss": mean,
+                    "epsilon": eps,
+                }
+            )
+            self._loss_sum[kind].zero_()
+            self._loss_n[kind] = 0
+
+    # -- files -----------------------------------------------------------------------
+    def _wall(self) -> float:
+        return self._wall_at_start + time.monotonic() - self._session_start
+
+    def _manifest(self, status: str, error: str | None = None) -> dict[str, Any]:
+        c = self.counters
+        return {
+            "schema_version": store.SCHEMA_VERSION,
+            "run_id": self.run_dir.name,
+            "env": self.spec.env.id,
+            "method": self.spec.method,
+            "config_hash": self.spec.config_hash,
+            "profile": self.spec.profile,
+            "seed": self.seed,
+            "status": status,
+            "error": error,
+            "spec": to_dict(self.spec),
+            "schedule": [describe(p) for p in self.schedule],
+            "counters": asdict(c),
+            "device": str(self.device),
+            "versions": store.versions(),
+            "git_commit": store.git_commit(),
+            "wall_s": round(self._wall(), 3),
+            "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+
+    def _write_manifest(self, status: str, error: str | None = None) -> None:
+        store.write_json(self.run_dir / "_manifest.json", self._manifest(status, error))
+
+    def write_failure(self, error: str) -> None:
+        with contextlib.suppress(OSError):
+            self._write_manifest("failed", error)
+
+    def _write_rows(self) -> None:
+        store.write_table(self.run_dir / "episodes.parquet", self.rows, store.EPISODE_SCHEMA)
+        store.write_table(self.run_dir / "_steps.parquet", self.step_rows, store.STEP_SCHEMA)
+
+    def _snapshot(self, name: str) -> None:
+        """Torso weights of both networks (what the activation figures read)."""
+        snap: dict[str, Any] = {"q": self.q_net.torso.state_dict()}
+        if self.practice_net is not None:
+            snap["practice"] = self.practice_net.torso.state_dict()
+        snap["counters"] = asdict(self.counters)
+        buf = io.BytesIO()
+        torch.save(snap, buf)
+        store.write_bytes(self.run_dir / "_snapshots" / f"{name}.pt", buf.getvalue())
+
+    def _needs_practice_later(self) -> bool:
+        return any(isinstance(p, Practice) for p in self.schedule[self.counters.phase :])
+
+    def state_dict(self) -> dict[str, Any]:
+        keep_practice = self._needs_practice_later() or self.counters.phase == 0
+        state: dict[str, Any] = {
+            "run_id": self.run_dir.name,
+            "config_hash": self.spec.config_hash,
+            "counters": asdict(self.counters),
+            "rows": self.rows,
+            "step_rows": self.step_rows,
+            "q_net": self.q_net.state_dict(),
+            "rl_opt": self.rl_opt.state_dict(),
+            "frozen": self.frozen,
+            "loss_acc": {k: (float(v.item()), self._loss_n[k]) for k, v in self._loss_sum.items()},
+            "replay": self.replay.state_dict(),
+            "rng": {
+                "act": self.act_rng.bit_generator.state,
+                "replay": self.replay_rng.bit_generator.state,
+                "practice": self.practice_rng.bit_generator.state,
+                "torch": torch.get_rng_state(),
+                "env": self.env.unwrapped.np_random.bit_generator.state,
+                "env_seeded": self._env_seeded,
+            },
+        }
+        if self.target_net is not self.q_net:
+            state["target_net"] = self.target_net.state_dict()
+        if self.practice_net is not None and keep_practice:
+            assert self.practice_opt is not None
+            state["practice_net"] = self.practice_net.state_dict()
+            state["practice_opt"] = self.practice_opt.state_dict()
+        if self.practice_memory is not None and self._needs_practice_later():
+            state["practice_memory"] = self.practice_memory.state_dict()
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.counters = Counters(**state["counters"])
+        self.rows = list(state["rows"])
+        self.step_rows = list(state["step_rows"])
+        self._freeze(Freeze(tuple(state["frozen"]))) if state["frozen"] else None
+        self.q_net.load_state_dict(state["q_net"])
+        self.rl_opt.load_state_dict(state["rl_opt"])
+        if "target_net" in state:
+            self.target_net.load_state_dict(state["target_net"])
+        if "practice_net" in state and self.practice_net is not None:
+            assert self.practice_opt is not None
+            self.practice_net.load_state_dict(state["practice_net"])
+            self.practice_opt.load_state_dict(state["practice_opt"])
+        self.replay.load_state_dict(state["replay"])
+        for k, (total, n) in state["loss_acc"].items():
+            self._loss_sum[k].fill_(total)
+            self._loss_n[k] = n
+        if "practice_memory" in state and self.practice_memory is not None:
+            self.practice_memory.load_state_dict(state["practice_memory"])
+        rng = state["rng"]
+        self.act_rng.bit_generator.state = rng["act"]
+        self.replay_rng.bit_generator.state = rng["replay"]
+        self.practice_rng.bit_generator.state = rng["practice"]
+        torch.set_rng_state(rng["torch"])
+        self.env.unwrapped.np_random.bit_generator.state = rng["env"]
+        self._env_seeded = bool(rng["env_seeded"])
+        self._wall_at_start = self.counters.wall_s
+
+    def _checkpoint(self) -> None:
+        """Write the checkpoint atomically with a checksum; keep the previous one."""
+        self.counters.wall_s = self._wall()
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        data = buf.getvalue()
+        path = self.run_dir / CHECKPOINT
+        digest = self.run_dir / f"{CHECKPOINT}.sha256"
+        if path.exists():  # keep the previous checkpoint until the new one is complete
+            os.replace(path, self.run_dir / CHECKPOINT_PREV)
+            if digest.exists():
+                os.replace(digest, self.run_dir / f"{CHECKPOINT_PREV}.sha256")
+        store.write_bytes(path, data)
+        store.write_text(digest, store.checksum(data) + "\n")
+        self._write_rows()
+        self._write_manifest("running")
+        self._last_ckpt = time.monotonic()
+
+    def _maybe_checkpoint(self) -> None:
+        if time.monotonic() - self._last_ckpt >= self.spec.checkpoint_interval_s:
+            self._checkpoint()
+
+    def _load_checkpoint_file(self, path: Path) -> dict[str, Any] | None:
+        if not path.exists():
+            return None
+        data = path.read_bytes()
+        digest_file = path.with_name(path.name + ".sha256")
+        if digest_file.exists() and digest_file.read_text().strip() != store.checksum(data):
+            return None
+        try:
+            state: dict[str, Any] = torch.load(io.BytesIO(data), weights_only=False)
+        except Exception:  # a truncated or corrupt file: fall back
+            return None
+        if state.get("config_hash") != self.spec.config_hash:
+            return None
+        return state
+
+    def _maybe_resume(self) -> None:
+        for name in (CHECKPOINT, CHECKPOINT_PREV):
+            state = self._load_checkpoint_file(self.run_dir / name)
+            if state is not None:
+                self.load_state_dict(state)
+                return
+
+    def _finish(self) -> None:
+        self.counters.wall_s = self._wall()
+        self._write_rows()
+        self._write_manifest("done")
+        for name in (
+            CHECKPOINT,
+            CHECKPOINT_PREV,
+            f"{CHECKPOINT}.sha256",
+            f"{CHECKPOINT_PREV}.sha256",
+        ):
+            with contextlib.suppress(FileNotFoundError):
+                (self.run_dir / name).unlink()
+
+
+def run_one(
+    spec: RunSpec,
+    seed: int,
+    results: store.Store,
+    device: torch.device,
+    reporter: Reporter | None = None,
+) -> RunResult:
+    """Run (or skip, or resume) one run in the store."""
+    run_dir = results.run_dir(spec, seed)
+    manifest = results.read_manifest(run_dir)
+    if manifest is not None and manifest.get("status") == "done":
+        return RunResult(
+            run_dir=run_dir,
+            status="skipped",
+            episodes=manifest["counters"]["episode"],
+            env_steps=manifest["counters"]["env_step"],
+            env_interactions=manifest["counters"]["env_interactions"],
+            wall_s=float(manifest.get("wall_s", 0.0)),
+            final_return=None,
+        )
+    engine = Engine(spec, seed, run_dir, device, reporter)
+    try:
+        return engine.run()
+    except RunFailure as exc:
+        engine.write_failure(str(exc))
+        raise
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)

@@ -1,0 +1,190 @@
+"""Draw a figure id from the store into files: the one place plots meet the disk."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure as MplFigure
+
+from practicecli import analysis, plots, stats, store
+from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
+from practicecli.errors import PracticeError, RunFailure
+from practicecli.experiments import Figure
+
+
+@dataclass
+class Drawn:
+    figure: str
+    files: list[Path]
+    profile: str | None
+    seeds: dict[str, int]  # "env/method" -> seeds used
+
+
+def save(fig: MplFigure, figures_dir: Path, name: str) -> list[Path]:
+    out = []
+    for ext in ("png", "pdf"):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        path = figures_dir / f"{name}.{ext}"
+        store.write_bytes(path, buf.getvalue())
+        out.append(path)
+    plt.close(fig)
+    return out
+
+
+def _maze_image(spec: RunSpec) -> np.ndarray:
+    from practicecli.engine import make_env
+
+    env = make_env(spec)
+    obs, _ = env.reset(seed=0)
+    env.close()
+    return np.asarray(obs)
+
+
+def draw_maze_layout(fig_def: Figure, figures_dir: Path, overrides: dict[str, str]) -> Drawn:
+    fig, axes = plt.subplots(1, len(fig_def.panels), figsize=(4 * len(fig_def.panels), 4))
+    for ax, panel in zip(np.atleast_1d(axes), fig_def.panels, strict=True):
+        spec = resolve(panel.env, "base", "paper", overrides)
+        size = 8 if panel.env == "maze8" else 16
+        plots.plot_image(ax, _maze_image(spec), f"Visual Maze ({size}x{size})")
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
+
+
+def draw_reward(
+    fig_def: Figure,
+    results: store.Store,
+    figures_dir: Path,
+    profile: str | None,
+    overrides: dict[str, str],
+    seeds: list[int] | None,
+) -> Drawn:
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds)
+    analysis.require_complete(fr)
+    n = len(fig_def.panels)
+    fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 4.4), squeeze=False)
+    used = {}
+    for ax, panel in zip(axes[0], fig_def.panels, strict=True):
+        curves = {}
+        n_seeds = {}
+        grid = np.array([])
+        for method in panel.methods:
+            runs = fr.runs[(panel.env, method)]
+            grid, matrix, _unit = analysis.seed_curves(runs)
+            mean, low, high, _count = stats.curve_band(matrix)
+            curves[method] = (mean, low, high)
+            n_seeds[method] = len(runs.seeds)
+            used[f"{panel.env}/{method}"] = len(runs.seeds)
+        maze = panel.env in MAZE_ENVS
+        title = f"{panel.label} {panel.env}".strip()
+        plots.plot_curves(
+            ax,
+            grid + 1 if maze else grid,
+            curves,
+            xlabel="RL episodes" if maze else "RL env steps",
+            ylabel="return per episode" if maze else "mean return of the last 100 episodes",
+            title=f"{title}  [profile {fr.profile}]",
+            threshold=fig_def.threshold,
+            n_seeds=n_seeds,
+        )
+        if maze:
+            # Early random episodes score down to -2500; keep the learning visible.
+            lows = np.concatenate([c[1] for c in curves.values()])
+            lows = lows[np.isfinite(lows)]
+            if len(lows):
+                ax.set_ylim(bottom=max(float(np.min(lows)), -600.0), top=40.0)
+    fig.suptitle(fig_def.title, fontsize=10)
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), fr.profile, used)
+
+
+TABLE5_1_ROWS = [
+    ("Mini-batch size", "dqn.batch_size"),
+    ("Replay buffer size", "dqn.replay_capacity"),
+    ("Target network update frequency (env steps)", "dqn.target_update_env_steps"),
+    ("Discount factor", "dqn.gamma"),
+    ("Learning rate (practice, Adam)", "practice.lr"),
+    ("Learning rate (RL training, RMSprop)", "dqn.lr"),
+    ("Epsilon (start * decay^episode)", "dqn.epsilon.decay"),
+    ("RL budget d_tr(0) (episodes)", "schedule.rl_budget"),
+    ("Max steps per episode", "env.max_episode_steps"),
+    ("Practice memory n_pr (transitions)", "practice.memory_size"),
+    ("Initial practice d_pr(0) (gradient steps)", "practice.initial_steps"),
+    ("Iterations N_iter", "schedule.n_iter"),
+    ("Short RL training d_tr(k) (episodes)", "schedule.iteration_rl"),
+    ("Short practice d_pr(k) (gradient steps)", "practice.iteration_steps"),
+]
+
+
+def table_rows(spec: RunSpec) -> list[tuple[str, str]]:
+    from practicecli.config import flatten
+
+    flat = flatten(spec)
+    return [(label, format_value(flat[key])) for label, key in TABLE5_1_ROWS]
+
+
+def draw_table(
+    fig_def: Figure,
+    results: store.Store,
+    figures_dir: Path,
+    profile: str | None,
+    overrides: dict[str, str],
+) -> Drawn:
+    """The hyperparameters of the runs actually in the store (else of the profile)."""
+    panel = fig_def.panels[0]
+    used_profile = profile or "paper"
+    spec = resolve(panel.env, "iterative", used_profile, overrides)
+    if profile is None and results.runs.is_dir():
+        # Prefer a profile whose runs exist: the table says what was actually run.
+        envs = {"table5.1": ("maze8", "maze16")}.get(fig_def.id, (panel.env,))
+        for prof in ("paper", "quick", "smoke"):
+            cands = [resolve(e, m, prof, overrides) for e in envs for m in METHODS]
+            if any(results.find_runs(c) for c in cands):
+                spec, used_profile = resolve(panel.env, "iterative", prof, overrides), prof
+                break
+    rows = table_rows(spec)
+    title = f"{fig_def.source}: {fig_def.title} (profile {used_profile})"
+    md = [f"# {title}", "", "| Hyperparameter | Value |", "| --- | --- |"]
+    md += [f"| {a} | {b} |" for a, b in rows]
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    md_path = figures_dir / f"{fig_def.id}.md"
+    store.write_text(md_path, "\n".join(md) + "\n")
+    fig, ax = plt.subplots(figsize=(7, 0.35 * len(rows) + 1))
+    plots.plot_table(ax, rows, ("Hyperparameter", "Value"), title)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    png = figures_dir / f"{fig_def.id}.png"
+    store.write_bytes(png, buf.getvalue())
+    return Drawn(fig_def.id, [md_path, png], used_profile, {})
+
+
+def draw(
+    fig_def: Figure,
+    results: store.Store,
+    figures_dir: Path,
+    profile: str | None = None,
+    overrides: dict[str, str] | None = None,
+    seeds: list[int] | None = None,
+) -> Drawn:
+    """Draw one figure or table; raise a PracticeError saying why it cannot be drawn."""
+    ov = overrides or {}
+    if not all(p.env in MAZE_ENVS for p in fig_def.panels):
+        raise RunFailure(
+            f"{fig_def.id}: needs the Atari environments, which this version cannot run yet"
+        )
+    if fig_def.kind == "maze_layout":
+        return draw_maze_layout(fig_def, figures_dir, ov)
+    if fig_def.kind == "reward":
+        return draw_reward(fig_def, results, figures_dir, profile, ov, seeds)
+    if fig_def.kind == "table":
+        return draw_table(fig_def, results, figures_dir, profile, ov)
+    raise RunFailure(f"{fig_def.id}: the {fig_def.kind} figures are not drawn by this version yet")
+
+
+__all__ = ["Drawn", "PracticeError", "draw"]

@@ -1,0 +1,139 @@
+"""The four methods of Chapter 4 as phase schedules: data, run by one engine.
+
+A schedule is a list of phases. Adding a method means writing its list here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from practicecli.config import RunSpec
+
+Net = Literal["practice", "q"]
+Memory = Literal["practice_memory", "replay"]
+
+
+@dataclass(frozen=True)
+class Collect:
+    """Take uniformly random actions; store (s, a, s') in the practice memory."""
+
+    transitions: int  # env steps
+
+
+@dataclass(frozen=True)
+class Practice:
+    """Adam steps on MSE(f(s)[a], Δs) over minibatches of a memory."""
+
+    grad_steps: int  # gradient steps
+    memory: Memory
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """Copy the named torso layers from one network into the other (Eq. 4.2, 4.3)."""
+
+    source: Net
+    dest: Net
+    layers: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Freeze:
+    """Lock the named layers of both networks for the rest of the run."""
+
+    layers: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Train:
+    """DQN training for an amount of RL episodes or RL env steps."""
+
+    amount: int  # in `unit`
+    unit: Literal["episodes", "env_steps"]
+
+
+Phase = Collect | Practice | Transfer | Freeze | Train
+
+
+def describe(phase: Phase) -> str:
+    """A short human name for progress bars and logs."""
+    if isinstance(phase, Collect):
+        return f"collect {phase.transitions} random transitions"
+    if isinstance(phase, Practice):
+        src = "practice memory" if phase.memory == "practice_memory" else "shared replay"
+        return f"practice {phase.grad_steps} steps ({src})"
+    if isinstance(phase, Transfer):
+        return f"transfer {','.join(phase.layers)} {phase.source} -> {phase.dest}"
+    if isinstance(phase, Freeze):
+        return f"freeze {','.join(phase.layers)}"
+    return f"train {phase.amount} {phase.unit.replace('_', ' ')}"
+
+
+def _iterations(spec: RunSpec, first_rl: int, rounds: int, memory: Memory) -> list[Phase]:
+    """Short RL training, then Q -> practice, short practice, practice -> Q; repeated.
+
+    Every method gets the same RL budget: the iterations stop when it is spent
+    (N_iter is a cap), and whatever the cap leaves is trained at the end.
+    """
+    s = spec.schedule
+    unit = s.budget_unit
+    remaining = s.rl_budget - first_rl
+    phases: list[Phase] = []
+    for _ in range(rounds):
+        if remaining <= 0:
+            break
+        amount = min(s.iteration_rl, remaining)
+        phases.append(Train(amount, unit))
+        remaining -= amount
+        if remaining <= 0:
+            break  # nothing would see the practice that follows
+        phases += [
+            Transfer("q", "practice", s.iteration_transfer),
+            Practice(spec.practice.iteration_steps, memory),
+            Transfer("practice", "q", s.iteration_transfer),
+        ]
+    if remaining > 0:
+        phases.append(Train(remaining, unit))
+    return phases
+
+
+def build_schedule(spec: RunSpec) -> list[Phase]:
+    """The phases of ``spec.method``, in order (SPEC.md's method table)."""
+    s, p = spec.schedule, spec.practice
+    unit = s.budget_unit
+    if spec.method == "base":
+        return [Train(s.rl_budget, unit)]
+    if spec.method == "one-step":
+        return [
+            Collect(p.memory_size),
+            Practice(p.initial_steps, "practice_memory"),
+            Transfer("practice", "q", s.initial_transfer),
+            Train(s.rl_budget, unit),
+        ]
+    if spec.method == "iterative":
+        phases: list[Phase] = [
+            Collect(p.memory_size),
+            Practice(p.initial_steps, "practice_memory"),
+            Transfer("practice", "q", s.initial_transfer),
+        ]
+        if s.iteration_frozen:
+            phases.append(Freeze(s.iteration_frozen))
+        return phases + _iterations(spec, 0, s.n_iter, "practice_memory")
+    if spec.method == "shared":
+        first = min(s.shared_initial_rl, s.rl_budget)
+        phases = [Train(first, unit)]
+        if first < s.rl_budget:
+            phases += [
+                Transfer("q", "practice", s.initial_transfer),
+                Practice(s.shared_initial_practice, "replay"),
+                Transfer("practice", "q", s.initial_transfer),
+            ]
+            if s.iteration_frozen:
+                phases.append(Freeze(s.iteration_frozen))
+        return phases + _iterations(spec, first, max(0, s.n_iter - 1), "replay")
+    raise ValueError(f"unknown method {spec.method!r}")
+
+
+def needs_practice_network(spec: RunSpec) -> bool:
+    return spec.method != "base"

@@ -1,0 +1,84 @@
+"""Plot functions: data and a matplotlib Axes in, the Axes out. No file I/O here."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np
+from matplotlib.axes import Axes
+
+METHOD_LABELS = {
+    "base": "Base DQN",
+    "one-step": "Practice DQN (one-step)",
+    "iterative": "Iterative practice",
+    "shared": "Shared experience",
+}
+METHOD_COLORS = {
+    "base": "tab:blue",
+    "one-step": "tab:orange",
+    "iterative": "tab:green",
+    "shared": "tab:red",
+}
+
+
+def plot_curves(
+    ax: Axes,
+    x: np.ndarray,
+    curves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    threshold: float | None = None,
+    n_seeds: dict[str, int] | None = None,
+) -> Axes:
+    """One line per method (mean over seeds) with its 95% band; dotted threshold line.
+
+    ``curves`` maps a method to (mean, low, high) on the common grid ``x``.
+    """
+    for method, (mean, low, high) in curves.items():
+        color = METHOD_COLORS.get(method)
+        label = METHOD_LABELS.get(method, method)
+        if n_seeds and method in n_seeds:
+            label += f" (n={n_seeds[method]})"
+        ax.plot(x, mean, color=color, label=label, linewidth=1.4)
+        ax.fill_between(x, low, high, color=color, alpha=0.2, linewidth=0)
+    if threshold is not None:
+        ax.axhline(threshold, color="black", linestyle=":", linewidth=1.2, label="threshold")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    return ax
+
+
+def plot_image(ax: Axes, image: np.ndarray, title: str = "") -> Axes:
+    """An observation as the agent sees it, pixel for pixel."""
+    ax.imshow(image, interpolation="nearest")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_table(ax: Axes, rows: Sequence[Sequence[str]], header: Sequence[str], title: str) -> Axes:
+    """A hyperparameter table drawn as a figure."""
+    ax.axis("off")
+    table = ax.table(
+        cellText=[list(r) for r in rows],
+        colLabels=list(header),
+        loc="center",
+        cellLoc="left",
+        colLoc="left",
+    )
+    table.auto_set_font_size(False)
+    table.set_fontsize(8)
+    table.scale(1.0, 1.3)
+    ax.set_title(title)
+    return ax

@@ -1,0 +1,195 @@
+"""Statistics over seeds: bootstrap intervals, common grids, thresholds, IQM, P(improvement).
+
+Data contract: a *curve matrix* is (n_seeds, n_x), one row per seed on a common x
+grid, NaN where a seed has no value (it ended earlier). A *score vector* is one
+number per seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+BOOTSTRAP_SEED = 0
+N_RESAMPLES = 2_000
+CONFIDENCE = 0.95
+CENSORED = 1e300  # stands for 'never reached' inside medians (sums stay finite)
+
+
+def bootstrap_ci(
+    values: np.ndarray, statistic: str = "mean", seed: int = BOOTSTRAP_SEED
+) -> tuple[float, float]:
+    """95% percentile bootstrap interval of the mean (or median) of one score vector.
+
+    Fewer than two finite values give a degenerate interval at the value itself.
+    """
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    if len(v) == 0:
+        return (np.nan, np.nan)
+    if len(v) == 1 or np.all(v == v[0]):
+        return (float(v[0]), float(v[0]))
+    func = np.mean if statistic == "mean" else np.median
+    res = stats.bootstrap(
+        (v,),
+        func,
+        confidence_level=CONFIDENCE,
+        n_resamples=N_RESAMPLES,
+        method="percentile",
+        random_state=np.random.default_rng(seed),
+    )
+    return (float(res.confidence_interval.low), float(res.confidence_interval.high))
+
+
+def curve_band(matrix: np.ndarray, seed: int = BOOTSTRAP_SEED) -> tuple[np.ndarray, ...]:
+    """Mean over seeds and its 95% bootstrap band at every x of a curve matrix.
+
+    Returns (mean, low, high, n_seeds) arrays of length n_x; only seeds with a value at
+    x count there.
+    """
+    m = np.asarray(matrix, dtype=float)
+    n_x = m.shape[1]
+    mean = np.full(n_x, np.nan)
+    low = np.full(n_x, np.nan)
+    high = np.full(n_x, np.nan)
+    count = (~np.isnan(m)).sum(axis=0)
+    rng = np.random.default_rng(seed)
+    for k in np.unique(count):
+        if k == 0:
+            continue
+        cols = np.nonzero(count == k)[0]
+        # Seeds with values at these columns, as a (k, n_cols) block.
+        block = np.array([m[~np.isnan(m[:, c]), c] for c in cols]).T
+        mean[cols] = block.mean(axis=0)
+        if k == 1:
+            low[cols] = high[cols] = block[0]
+            continue
+        res = stats.bootstrap(
+            (block,),
+            np.mean,
+            axis=0,
+            confidence_level=CONFIDENCE,
+            n_resamples=N_RESAMPLES,
+            method="percentile",
+            random_state=rng,
+        )
+        lo = np.asarray(res.confidence_interval.low)
+        hi = np.asarray(res.confidence_interval.high)
+        # A column where every seed agrees has no spread: scipy gives NaN there.
+        same = np.all(block == block[0], axis=0)
+        low[cols] = np.where(same, block[0], lo)
+        high[cols] = np.where(same, block[0], hi)
+    return mean, low, high, count
+
+
+def on_grid(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Resample one seed's curve onto ``grid``: the last value at or before each grid x
+    (a step function, as logged), NaN before the first and after the last x."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    g = np.asarray(grid, dtype=float)
+    out = np.full(len(g), np.nan)
+    if len(x) == 0:
+        return out
+    idx = np.searchsorted(x, g, side="right") - 1
+    inside = (idx >= 0) & (g <= x[-1])
+    out[inside] = y[idx[inside]]
+    return out
+
+
+def moving_average(y: np.ndarray, window: int) -> np.ndarray:
+    """Mean of the last ``window`` values at each point (fewer at the start)."""
+    y = np.asarray(y, dtype=float)
+    if window <= 1 or len(y) == 0:
+        return y.copy()
+    c = np.cumsum(np.insert(y, 0, 0.0))
+    out = np.empty(len(y))
+    for i in range(len(y)):
+        lo = max(0, i + 1 - window)
+        out[i] = (c[i + 1] - c[lo]) / (i + 1 - lo)
+    return out
+
+
+def first_crossing(x: np.ndarray, y: np.ndarray, threshold: float) -> float:
+    """First x where y >= threshold; +inf if never (a censored seed)."""
+    hit = np.nonzero(np.asarray(y, dtype=float) >= threshold)[0]
+    return float(np.asarray(x)[hit[0]]) if len(hit) else float("inf")
+
+
+@dataclass(frozen=True)
+class TimeToThreshold:
+    """Median time to threshold over seeds, censored seeds kept as 'not reached'."""
+
+    median: float  # +inf when half the seeds or more never reached it
+    low: float
+    high: float
+    reached: float  # fraction of seeds that reached the threshold
+    n: int
+
+
+def time_to_threshold(times: np.ndarray, seed: int = BOOTSTRAP_SEED) -> TimeToThreshold:
+    """Median of per-seed times (inf = censored) with a percentile bootstrap interval.
+
+    Censored seeds are not dropped: they sort above every finite time, so they push
+    the median up, and the interval's upper end is inf when resamples can be mostly
+    censored.
+    """
+    t = np.asarray(times, dtype=float)
+    n = len(t)
+    reached = float(np.isfinite(t).mean()) if n else 0.0
+    if n == 0:
+        return TimeToThreshold(np.nan, np.nan, np.nan, 0.0, 0)
+    big = np.where(np.isfinite(t), t, CENSORED)
+    med = float(np.median(big))
+    if n == 1 or np.all(big == big[0]):
+        lo = hi = med
+    else:
+        rng = np.random.default_rng(seed)
+        draws = rng.integers(0, n, size=(N_RESAMPLES, n))
+        meds = np.median(big[draws], axis=1)
+        lo, hi = (float(v) for v in np.quantile(meds, [0.025, 0.975], method="lower"))
+
+    def fix(v: float) -> float:
+        return float("inf") if v >= CENSORED / 2 else v
+
+    return TimeToThreshold(fix(med), fix(lo), fix(hi), reached, n)
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean: the mean of the middle 50% (scipy.stats.trim_mean, 25% cut)."""
+    s = np.asarray(scores, dtype=float).ravel()
+    s = s[~np.isnan(s)]
+    return float(stats.trim_mean(s, 0.25)) if len(s) else float("nan")
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) + ½ P(X = Y) over all n·m pairs: the Mann-Whitney U statistic / (n m)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if len(x) == 0 or len(y) == 0:
+        return float("nan")
+    u = stats.mannwhitneyu(x, y, alternative="two-sided").statistic
+    return float(u) / (len(x) * len(y))
+
+
+def probability_of_improvement_ci(
+    x: np.ndarray, y: np.ndarray, seed: int = BOOTSTRAP_SEED
+) -> tuple[float, float]:
+    """95% bootstrap interval of P(X > Y), resampling each sample's seeds independently."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if len(x) < 2 or len(y) < 2:
+        p = probability_of_improvement(x, y)
+        return (p, p)
+    rng = np.random.default_rng(seed)
+    vals = np.empty(N_RESAMPLES)
+    for i in range(N_RESAMPLES):
+        xs = x[rng.integers(0, len(x), len(x))]
+        ys = y[rng.integers(0, len(y), len(y))]
+        vals[i] = (np.sum(xs[:, None] > ys[None, :]) + 0.5 * np.sum(xs[:, None] == ys[None, :])) / (
+            len(x) * len(y)
+        )
+    lo, hi = np.quantile(vals, [0.025, 0.975])
+    return (float(lo), float(hi))

@@ -1,0 +1,217 @@
+"""The real CLI through Typer's CliRunner: smoke runs, plots, compare, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from practicecli.cli import app
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def smoke_results(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli")
+    r = invoke(
+        "run",
+        "fig5.5",
+        "--seeds",
+        2,
+        "--profile",
+        "smoke",
+        "--results-dir",
+        root / "R",
+        "--device",
+        "cpu",
+    )
+    assert r.exit_code == 0, r.output
+    return root
+
+
+def test_run_writes_rows_for_both_methods_and_seeds(smoke_results):
+    df = pd.read_parquet(smoke_results / "R" / "runs")
+    assert sorted(df.groupby(["method", "seed"]).size().index.tolist()) == [
+        ("base", 0),
+        ("base", 1),
+        ("one-step", 0),
+        ("one-step", 1),
+    ]
+
+
+def test_rerun_skips_finished_runs(smoke_results):
+    r = invoke(
+        "run",
+        "fig5.5",
+        "--seeds",
+        2,
+        "--profile",
+        "smoke",
+        "--results-dir",
+        smoke_results / "R",
+        "--device",
+        "cpu",
+    )
+    assert r.exit_code == 0
+    assert r.output.count("skipped") == 4
+
+
+def test_plot_writes_png_and_pdf(smoke_results):
+    figs = smoke_results / "F"
+    r = invoke(
+        "plot",
+        "fig5.5",
+        "fig5.1",
+        "table5.1",
+        "--results-dir",
+        smoke_results / "R",
+        "--figures-dir",
+        figs,
+    )
+    assert r.exit_code == 0, r.output
+    for name in ("fig5.5.png", "fig5.5.pdf", "fig5.1.png", "table5.1.md", "table5.1.png"):
+        assert (figs / name).stat().st_size > 1000 or name.endswith(".md")
+    assert "profile smoke" in (figs / "table5.1.md").read_text()
+
+
+def test_plot_missing_runs_says_which_and_how(smoke_results):
+    r = invoke(
+        "plot",
+        "fig5.10",
+        "--results-dir",
+        smoke_results / "R",
+        "--figures-dir",
+        smoke_results / "F2",
+    )
+    assert r.exit_code == 1
+    assert "maze16/base" in r.output and "practice run fig5.10" in r.output
+
+
+def test_compare_json(smoke_results):
+    r = invoke(
+        "compare", "base", "one-step", "--results-dir", smoke_results / "R", "--format", "json"
+    )
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.output)
+    assert [row["method"] for row in rows] == ["base", "one-step"]
+    assert rows[0]["seeds"] == 2
+    assert rows[0]["p_improvement_vs_first"] == 0.5  # a method against itself
+    assert rows[1]["env_interactions"] == rows[1]["env_steps"] + 200
+
+
+def test_aggregate_and_report(smoke_results):
+    r = invoke("aggregate", "fig5.5", "--results-dir", smoke_results / "R")
+    assert r.exit_code == 0, r.output
+    df = pd.read_parquet(smoke_results / "R" / "aggregate" / "fig5.5.parquet")
+    assert {"env", "method", "x", "x_unit", "mean", "ci_low", "ci_high", "n_seeds"} <= set(df)
+    assert (df["n_seeds"] == 2).all()
+    r = invoke("report", "--results-dir", smoke_results / "R")
+    assert r.exit_code == 0, r.output
+    assert r.output.count("Verdict") == 7
+    assert "shrunk profile `smoke`" in r.output
+
+
+def test_show_prints_keys_that_set_accepts():
+    r = invoke("show", "fig5.5", "--profile", "quick")
+    assert r.exit_code == 0
+    lines = [ln for ln in r.output.splitlines() if " = " in ln]
+    assert "dqn.lr = 0.001" in lines and "schedule.rl_budget = 100" in lines
+    # every printed key and value is accepted back by --set, and leaves the hash unchanged
+    sets = [
+        a
+        for ln in lines[:39]
+        if not ln.startswith(("env.id", "method"))
+        for a in ("--set", ln.replace(" = ", "="))
+    ]
+    r2 = invoke("show", "fig5.5", "--profile", "quick", *sets)
+    assert r2.exit_code == 0, r2.output
+    assert r2.output.splitlines()[0] == r.output.splitlines()[0]
+
+
+def test_set_changes_the_config_hash():
+    a = invoke("show", "fig5.5", "--profile", "smoke").output.splitlines()[0]
+    b = invoke("show", "fig5.5", "--profile", "smoke", "--set", "dqn.lr=0.002").output
+    assert a != b.splitlines()[0] and "dqn.lr = 0.002" in b
+
+
+def test_dry_run_prints_the_plan(tmp_path):
+    r = invoke(
+        "run", "fig5.10", "--seeds", 3, "--profile", "quick", "--dry-run", "--results-dir", tmp_path
+    )
+    assert r.exit_code == 0
+    assert "18 runs" in r.output
+    assert not (tmp_path / "runs").exists()
+
+
+def test_list_names_every_figure():
+    r = invoke("list")
+    assert r.exit_code == 0
+    for fid in ("fig5.1", "fig5.5", "fig5.10", "fig5.13", "fig6.2", "table5.2"):
+        assert fid in r.output
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["run", "fig9.9"], "unknown figure 'fig9.9'"),
+        (["run", "fig5.5", "--seeds", "0"], "--seeds 0"),
+        (["run", "fig5.5", "--seeds", "-2"], "--seeds -2"),
+        (["run", "fig5.5", "--profile", "fast"], "unknown profile"),
+        (["run", "fig5.5", "--precision", "fp8"], "--precision fp8"),
+        (["run", "fig5.5", "--device", "tpu"], "--device tpu"),
+        (["run", "fig5.5", "--set", "dqn.nope=1"], "unknown key"),
+        (["run", "fig5.5", "--set", "dqn.batch_size=abc"], "expected an integer"),
+        (["run", "fig5.5", "--set", "dqn.lr=-0.1"], "dqn.lr=-0.1"),
+        (["run", "fig5.5", "--set", "dqn.batch_size=5000"], "dqn.replay_capacity=1000"),
+        (["run", "fig5.5", "--set", "practice.target=pixels"], "valid: stack, last_frame"),
+        (["run", "fig5.7"], "Atari"),
+        (["compare", "base", "greedy"], "unknown method 'greedy'"),
+        (["compare", "base", "--format", "xml"], "--format xml"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(args, needle, tmp_path):
+    r = invoke(*args, *(["--results-dir", tmp_path] if args[0] in ("run", "compare") else []))
+    assert r.exit_code == 2, r.output
+    assert needle in r.output
+    assert "Traceback" not in r.output
+    assert not (tmp_path / "runs").exists()
+
+
+def test_malformed_map_from_the_command_line(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("S..\n...\n...\n")
+    r = invoke(
+        "run",
+        "fig5.5",
+        "--profile",
+        "smoke",
+        "--device",
+        "cpu",
+        "--results-dir",
+        tmp_path / "R",
+        "--set",
+        f"env.map_file={bad}",
+    )
+    assert r.exit_code == 2
+    assert str(bad) in r.output and "no goal" in r.output
+
+
+def test_results_dir_that_is_a_file(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    r = invoke("run", "fig5.5", "--profile", "smoke", "--device", "cpu", "--results-dir", f)
+    assert r.exit_code == 2 and "is a file" in r.output
+    assert f.read_text() == "x"
+
+
+def test_compare_with_no_results(tmp_path):
+    r = invoke("compare", "base", "one-step", "--results-dir", tmp_path)
+    assert r.exit_code == 1
+    assert "no finished runs" in r.output and "practice run" in r.output

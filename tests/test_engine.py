@@ -1,0 +1,147 @@
+"""Tiny end-to-end runs of every method through the real engine, gymnasium and parquet."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+import torch
+
+from practicecli.config import resolve
+from practicecli.engine import Engine, run_one
+from practicecli.store import Store
+
+CPU = torch.device("cpu")
+METHODS = ["base", "one-step", "iterative", "shared"]
+
+
+def smoke(method, **overrides):
+    return resolve("maze8", method, "smoke", {k: str(v) for k, v in overrides.items()})
+
+
+@pytest.fixture(scope="module")
+def smoke_store(tmp_path_factory):
+    store = Store(tmp_path_factory.mktemp("store"))
+    store.ensure_writable()
+    for method in METHODS:
+        run_one(smoke(method), 0, store, CPU)
+    return store
+
+
+def rows_of(store, method):
+    spec = smoke(method)
+    return store.episodes(store.run_dir(spec, 0))
+
+
+def test_rows_follow_the_results_contract(smoke_store):
+    df = pd.read_parquet(smoke_store.runs)
+    for col in (
+        "env",
+        "method",
+        "config_hash",
+        "seed",
+        "episode",
+        "env_step",
+        "env_interactions",
+        "return",
+        "length",
+        "epsilon",
+    ):
+        assert col in df.columns
+    assert sorted(df["method"].unique()) == sorted(METHODS)
+    assert (df.groupby("method").size() == 6).all()  # the smoke budget: 6 episodes each
+
+
+def test_env_interactions_accounting(smoke_store):
+    base, shared = rows_of(smoke_store, "base"), rows_of(smoke_store, "shared")
+    assert (base["env_interactions"] == base["env_step"]).all()
+    assert (shared["env_interactions"] == shared["env_step"]).all()  # Section 5.5
+    for method in ("one-step", "iterative"):
+        df = rows_of(smoke_store, method)
+        # the practice collection (n_pr = 200 at smoke) counts, the RL steps count
+        assert (df["env_interactions"] == df["env_step"] + 200).all()
+    # env_step is cumulative RL steps: the sum of episode lengths
+    assert (base["env_step"] == base["length"].cumsum()).all()
+
+
+def test_epsilon_logged_per_episode_follows_table_5_1(smoke_store):
+    df = rows_of(smoke_store, "base")
+    assert df["epsilon"].tolist() == pytest.approx([0.99**k for k in range(6)])
+
+
+def test_same_seed_same_rows_twice(tmp_path):
+    a = Store(tmp_path / "a")
+    b = Store(tmp_path / "b")
+    for s in (a, b):
+        s.ensure_writable()
+        run_one(smoke("one-step"), 3, s, CPU)
+    ra = a.episodes(a.run_dir(smoke("one-step"), 3))
+    rb = b.episodes(b.run_dir(smoke("one-step"), 3))
+    pd.testing.assert_frame_equal(ra, rb)
+    c = Store(tmp_path / "c")
+    c.ensure_writable()
+    run_one(smoke("one-step"), 4, c, CPU)
+    rc = c.episodes(c.run_dir(smoke("one-step"), 4))
+    assert not ra["return"].equals(rc["return"])
+
+
+def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):
+    d = smoke_store.run_dir(smoke("iterative"), 0)
+    after = torch.load(d / "_snapshots" / "after_initial_practice.pt")
+    final = torch.load(d / "_snapshots" / "final.pt")
+    for name in ("conv1.weight", "conv2.weight", "conv3.bias"):
+        # Q conv == practice conv after the transfer, and never moved again
+        assert torch.equal(final["q"][name], after["practice"][name])
+        assert torch.equal(final["practice"][name], after["practice"][name])
+    assert not torch.equal(final["q"]["fc.weight"], after["q"]["fc.weight"])
+
+
+def test_one_step_fine_tunes_the_transferred_conv(smoke_store):
+    d = smoke_store.run_dir(smoke("one-step"), 0)
+    after = torch.load(d / "_snapshots" / "after_initial_practice.pt")
+    final = torch.load(d / "_snapshots" / "final.pt")
+    assert not torch.equal(final["q"]["conv1.weight"], after["practice"]["conv1.weight"])
+
+
+def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
+    r = run_one(smoke("base"), 0, smoke_store, CPU)
+    assert r.status == "skipped"
+    m = smoke_store.read_manifest(smoke_store.run_dir(smoke("base"), 0))
+    assert m["status"] == "done"
+    assert m["spec"]["method"] == "base"
+    assert {"torch", "gymnasium", "python"} <= set(m["versions"])
+    assert m["counters"]["episode"] == 6
+
+
+def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path):
+    """Checkpoint mid-training (every episode), stop, resume: identical rows."""
+    spec = smoke("iterative", checkpoint_interval_s=1e-9)
+    ref = Store(tmp_path / "ref")
+    ref.ensure_writable()
+    run_one(spec, 0, ref, CPU)
+    expected = ref.episodes(ref.run_dir(spec, 0))
+
+    class Stop(Exception):
+        pass
+
+    class StopAfter:
+        def __init__(self, n):
+            self.n = n
+
+        def phase_started(self, *a):
+            pass
+
+        def advance(self, amount=1):
+            pass
+
+        def episode_done(self, row):
+            if row["episode"] == self.n:
+                raise Stop
+
+    s = Store(tmp_path / "s")
+    s.ensure_writable()
+    with pytest.raises(Stop):
+        Engine(spec, 0, s.run_dir(spec, 0), CPU, StopAfter(3)).run()
+    partial = s.episodes(s.run_dir(spec, 0))
+    assert len(partial) == 3  # rows up to the last checkpoint (before episode 3 ended)
+    run_one(spec, 0, s, CPU)
+    pd.testing.assert_frame_equal(s.episodes(s.run_dir(spec, 0)), expected)

@@ -1,0 +1,66 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from practicecli import stats
+
+
+def test_bootstrap_ci_is_fixed_by_its_seed_and_brackets_the_mean():
+    x = np.array([1.0, 2.0, 3.0, 4.0, 10.0])
+    a = stats.bootstrap_ci(x)
+    assert a == stats.bootstrap_ci(x)  # fixed seed: identical twice
+    assert a[0] < x.mean() < a[1]
+    # the percentile interval of a resampled mean lies within [min, max]
+    assert 1.0 <= a[0] and a[1] <= 10.0
+    assert stats.bootstrap_ci(np.array([5.0])) == (5.0, 5.0)
+    assert stats.bootstrap_ci(np.array([2.0, 2.0, 2.0])) == (2.0, 2.0)
+
+
+def test_iqm_of_a_known_sample():
+    # trim 25% from each end of 1..8: mean of 3, 4, 5, 6 = 4.5
+    assert stats.iqm(np.arange(1, 9)) == 4.5
+    # an outlier does not move the IQM
+    assert stats.iqm(np.array([1, 2, 3, 4, 5, 6, 7, 1000])) == 4.5
+
+
+def test_probability_of_improvement_of_known_samples():
+    assert stats.probability_of_improvement(np.array([3.0, 4.0]), np.array([1.0, 2.0])) == 1.0
+    assert stats.probability_of_improvement(np.array([1.0, 2.0]), np.array([3.0, 4.0])) == 0.0
+    # pairs (2>1, 2<3, 2=2) -> (1 + 0 + 0.5) / 3
+    assert stats.probability_of_improvement(np.array([2.0]), np.array([1.0, 3.0, 2.0])) == 0.5
+    x, y = np.array([1.0, 5.0, 6.0]), np.array([2.0, 3.0, 4.0])
+    assert stats.probability_of_improvement(x, y) == pytest.approx(6 / 9)
+    lo, hi = stats.probability_of_improvement_ci(x, y)
+    assert 0.0 <= lo <= 6 / 9 <= hi <= 1.0
+
+
+def test_first_crossing_and_censoring():
+    x = np.arange(1, 6)
+    assert stats.first_crossing(x, np.array([-5, -1, 0, 3, -2]), 0.0) == 3
+    assert stats.first_crossing(x, np.array([-5, -1, -1, -3, -2]), 0.0) == float("inf")
+    t = stats.time_to_threshold(np.array([10.0, 20.0, 30.0, np.inf, np.inf]))
+    assert t.median == 30.0 and t.reached == 0.6
+    t = stats.time_to_threshold(np.array([10.0, np.inf, np.inf]))
+    assert t.median == float("inf") and t.high == float("inf")
+
+
+def test_on_grid_is_a_step_function_without_extrapolation():
+    out = stats.on_grid(np.array([10.0, 20.0]), np.array([1.0, 2.0]), np.array([0, 10, 15, 20, 25]))
+    assert np.array_equal(out[1:4], [1.0, 1.0, 2.0])
+    assert np.isnan(out[0]) and np.isnan(out[4])
+
+
+def test_curve_band_counts_only_seeds_with_values():
+    m = np.array([[1.0, 2.0, 3.0], [3.0, 4.0, np.nan]])
+    mean, low, high, n = stats.curve_band(m)
+    assert np.array_equal(mean, [2.0, 3.0, 3.0])
+    assert np.array_equal(n, [2, 2, 1])
+    assert low[2] == high[2] == 3.0
+    assert low[0] <= 2.0 <= high[0]
+    again = stats.curve_band(m)
+    assert np.array_equal(again[1], low, equal_nan=True)
+
+
+def test_moving_average():
+    assert np.allclose(stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 2), [0, 1, 3, 5])
