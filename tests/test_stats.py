@@ -12,7 +12,7 @@ def test_bootstrap_ci_is_fixed_by_its_seed_and_brackets_the_mean():
     assert a == stats.bootstrap_ci(x)  # fixed seed: identical twice
     assert a[0] < x.mean() < a[1]
     # the percentile interval of a resampled mean lies within [min, max]
-    assert 1.0 <= a[0] and a[1] <= 10.0
+    assert a[0] >= 1.0 and a[1] <= 10.0
     assert stats.bootstrap_ci(np.array([5.0])) == (5.0, 5.0)
     assert stats.bootstrap_ci(np.array([2.0, 2.0, 2.0])) == (2.0, 2.0)
 
