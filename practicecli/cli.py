@@ -91,8 +91,8 @@ def _seeds(n: int) -> list[int]:
 
 # -- list / show ---------------------------------------------------------------------------
 
-SECONDS_PER_ENV_STEP = {"maze8": 0.021, "maze16": 0.085}  # 2-core CPU, fp32, measured
-SECONDS_PER_PRACTICE_STEP = {"maze8": 0.17, "maze16": 0.7}
+SECONDS_PER_ENV_STEP = {"maze8": 0.024, "maze16": 0.12}  # 2-core CPU, fp32
+SECONDS_PER_PRACTICE_STEP = {"maze8": 0.13, "maze16": 0.55}
 STEPS_PER_EPISODE = {"maze8": 50, "maze16": 120}  # typical average over a paper run
 
 
@@ -224,11 +224,12 @@ def plan_runs(
         if not experiments.needs_runs(fig):
             continue
         if not fig.runnable:
-            if len(figs) == 1 or "all" not in targets:
+            if "all" not in targets:
                 raise UsageError(
                     f"{fig.id}: needs the Atari environments, not runnable in this version "
                     f"(runnable: fig5.5, fig5.10, fig6.1)"
                 )
+            err.print(f"skipping {fig.id}: needs the Atari environments", markup=False)
             continue
         for spec in fig.specs(profile, overrides):
             for seed in seeds:
@@ -290,11 +291,13 @@ def run(
             progress.advance(overall)
             summary.append((spec, seed, result, time.monotonic() - t0))
     table = Table(title=f"Runs in {results_dir} (profile {profile}, device {dev})")
-    for col in ("run", "status", "episodes", "RL steps", "interactions", "final return", "wall"):
+    # final return: mean over the last 10% of the episodes
+    table.add_column("run", no_wrap=True)
+    for col in ("status", "episodes", "RL steps", "interactions", "final return", "wall"):
         table.add_column(col)
     for spec, seed, r, spent in summary:
         table.add_row(
-            f"{spec.env.id}/{spec.method} s{seed} {spec.config_hash}",
+            f"{spec.env.id}/{spec.method} s{seed}",
             r.status,
             str(r.episodes),
             str(r.env_steps),
@@ -503,12 +506,10 @@ def compare(
         ]
         title = f"{e} (profile {prof}; threshold 0 on the 10-episode moving average)"
         if fmt == "markdown":
-            out.print(f"**{title}**\n", markup=False)
-            out.print("| " + " | ".join(headers) + " |", markup=False)
-            out.print("|" + " --- |" * len(headers), markup=False)
-            for row in body:
-                out.print("| " + " | ".join(row) + " |", markup=False)
-            out.print("")
+            lines = [f"**{title}**", "", "| " + " | ".join(headers) + " |"]
+            lines.append("|" + " --- |" * len(headers))
+            lines += ["| " + " | ".join(row) + " |" for row in body]
+            sys.stdout.write("\n".join(lines) + "\n\n")
         else:
             table = Table(title=title)
             for h in headers:

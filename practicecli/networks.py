@@ -83,11 +83,13 @@ class _TakenActionLinear(torch.autograd.Function):
     def forward(  # type: ignore[override]
         ctx: Any, h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, actions: torch.Tensor
     ) -> torch.Tensor:
+        # Under bf16 autocast h arrives in bf16: compute in h's dtype, keep fp32 weights.
         out = h.new_empty((h.shape[0], weight.shape[1]))
         groups = []
         for a in torch.unique(actions).tolist():
             idx = (actions == a).nonzero(as_tuple=True)[0]
-            out[idx] = torch.addmm(bias[a], h[idx], weight[a].t())
+            w, b = weight[a].to(h.dtype), bias[a].to(h.dtype)
+            out[idx] = torch.addmm(b, h[idx], w.t())
             groups.append((a, idx))
         ctx.groups = groups
         ctx.save_for_backward(h, weight)
@@ -106,11 +108,11 @@ class _TakenActionLinear(torch.autograd.Function):
         for a, idx in ctx.groups:
             g = grad_out[idx]
             if grad_h is not None:
-                grad_h[idx] = g @ weight[a]
+                grad_h[idx] = (g @ weight[a].to(g.dtype)).to(h.dtype)
             if grad_w is not None:
-                torch.mm(g.t(), h[idx], out=grad_w[a])
+                torch.mm(g.t().to(weight.dtype), h[idx].to(weight.dtype), out=grad_w[a])
             if grad_b is not None:
-                grad_b[a] = g.sum(0)
+                grad_b[a] = g.sum(0).to(weight.dtype)
         return grad_h, grad_w, grad_b, None
 
 

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
 import pandas as pd
 import pytest
 import torch
 
 from practicecli.config import resolve
 from practicecli.engine import Engine, run_one
+from practicecli.methods import Collect
 from practicecli.store import Store
 
 CPU = torch.device("cpu")
@@ -145,3 +149,20 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path):
     assert len(partial) == 3  # rows up to the last checkpoint (before episode 3 ended)
     run_one(spec, 0, s, CPU)
     pd.testing.assert_frame_equal(s.episodes(s.run_dir(spec, 0)), expected)
+
+
+def test_bf16_practice_loss_is_close_to_fp32():
+    spec = smoke("one-step")
+    e32 = Engine(spec, 0, Path("/nonexistent-unused"), CPU)
+    e16 = Engine(smoke("one-step", precision="bf16"), 0, Path("/nonexistent-unused"), CPU)
+    e16.practice_net.load_state_dict(e32.practice_net.state_dict())
+    e32._collect(Collect(100))
+    batch = e32.practice_memory.sample(50, np.random.default_rng(0))
+    l32 = e32.practice_loss(batch).item()
+    l16 = e16.practice_loss(batch).item()
+    assert l16 == pytest.approx(l32, rel=5e-2)
+    q32 = e32.q_net(e32._to_input(batch.obs))
+    e16.q_net.load_state_dict(e32.q_net.state_dict())
+    with e16.autocast():
+        q16 = e16.q_net(e16._to_input(batch.obs)).float()
+    assert torch.allclose(q16, q32, atol=5e-2, rtol=5e-2)
