@@ -153,6 +153,10 @@ class Engine:
     # -- construction ----------------------------------------------------------------
     def _build(self) -> None:
         spec, seed = self.spec, self.seed
+        if self.device.type == "cpu":
+            # Adam's moments of never-changing pixels decay into subnormal floats, which
+            # made CPU practice steps twice as slow after ~500 steps; flush them to zero.
+            torch.set_flush_denormal(True)
         torch.manual_seed(seed)
         act, rep, prc = np.random.SeedSequence(seed).spawn(3)
         self.act_rng = np.random.default_rng(act)  # ε-greedy and random actions

@@ -78,3 +78,11 @@ def test_bad_overrides(key, value, needle):
 def test_spec_roundtrips_through_its_manifest_dict():
     s = resolve("maze16", "shared", "quick")
     assert from_dict(to_dict(s)) == s
+
+
+def test_figures_share_runs():
+    from practicecli.experiments import get_figure
+
+    a = {s.config_hash for s in get_figure("fig5.5").specs("quick")}
+    b = {s.config_hash for s in get_figure("fig5.10").specs("quick")}
+    assert len(a) == 2 and a < b and len(b) == 6
