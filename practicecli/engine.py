@@ -546,7 +546,8 @@ class Engine:
         self.counters = Counters(**state["counters"])
         self.rows = list(state["rows"])
         self.step_rows = list(state["step_rows"])
-        self._freeze(Freeze(tuple(state["frozen"]))) if state["frozen"] else None
+        if state["frozen"]:
+            self._freeze(Freeze(tuple(state["frozen"])))
         self.q_net.load_state_dict(state["q_net"])
         self.rl_opt.load_state_dict(state["rl_opt"])
         if "target_net" in state:
