@@ -291,9 +291,8 @@ def run(
             progress.advance(overall)
             summary.append((spec, seed, result, time.monotonic() - t0))
     table = Table(title=f"Runs in {results_dir} (profile {profile}, device {dev})")
-    # final return: mean over the last 10% of the episodes
     table.add_column("run", no_wrap=True)
-    for col in ("status", "episodes", "RL steps", "interactions", "final return", "wall"):
+    for col in ("status", "episodes", "RL steps", "interactions", "return, last 10%", "wall"):
         table.add_column(col)
     for spec, seed, r, spent in summary:
         table.add_row(
