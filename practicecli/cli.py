@@ -135,7 +135,7 @@ def list_figures(profile: Profile = "paper") -> None:
     """Every figure and table id with its runs and an estimated cost per seed."""
     profile = _profile(profile)
     table = Table(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
-    for col in ("id", "what", "runs", "runnable", "est. cost / seed"):
+    for col in ("id", "what", "runs", "est. cost / seed"):
         table.add_column(col)
     for fig in experiments.FIGURES.values():
         runs = (
@@ -149,8 +149,7 @@ def list_figures(profile: Profile = "paper") -> None:
             cost = None if any(e is None for e in ests) else sum(e for e in ests if e is not None)
         elif experiments.needs_runs(fig):
             cost = None
-        runnable = "yes" if fig.runnable else "Atari (later)"
-        table.add_row(fig.id, fig.title, runs, runnable, _fmt_duration(cost))
+        table.add_row(fig.id, fig.title, runs, _fmt_duration(cost))
     out.print(table)
 
 
@@ -222,14 +221,6 @@ def plan_runs(
     seen = set()
     for fig in figs:
         if not experiments.needs_runs(fig):
-            continue
-        if not fig.runnable:
-            if "all" not in targets:
-                raise UsageError(
-                    f"{fig.id}: needs the Atari environments, not runnable in this version "
-                    f"(runnable: fig5.5, fig5.10, fig6.1)"
-                )
-            err.print(f"skipping {fig.id}: needs the Atari environments", markup=False)
             continue
         for spec in fig.specs(profile, overrides):
             for seed in seeds:
@@ -412,9 +403,9 @@ def _find_compare_runs(
     overrides: dict[str, str],
 ) -> dict[str, list[analysis.MethodRuns]]:
     """Finished runs per environment for the named methods."""
-    from practicecli.config import MAZE_ENVS
+    from practicecli.config import ENVS
 
-    envs = [env] if env else list(MAZE_ENVS)
+    envs = [env] if env else list(ENVS)
     found: dict[str, list[analysis.MethodRuns]] = {}
     missing = []
     for e in envs:
@@ -442,7 +433,7 @@ def _find_compare_runs(
 def compare(
     methods: Annotated[list[str], typer.Argument(help=f"Methods: {', '.join(METHODS)}.")],
     env: Annotated[
-        str | None, typer.Option("--env", help="maze8 or maze16 (default: both).")
+        str | None, typer.Option("--env", help="An environment (default: every one with runs).")
     ] = None,
     results_dir: ResultsDir = Path("results"),
     profile: Annotated[str | None, typer.Option("--profile")] = None,
@@ -455,19 +446,18 @@ def compare(
             raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
     if fmt not in ("table", "json", "csv", "markdown"):
         raise UsageError(f"--format {fmt}: unknown (valid: table, json, csv, markdown)")
-    from practicecli.config import ENVS, MAZE_ENVS
+    from practicecli.config import ENVS
 
     if env is not None and env not in ENVS:
         raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
-    if env is not None and env not in MAZE_ENVS:
-        raise UsageError(
-            f"--env {env}: Atari runs arrive in a later version (valid: maze8, maze16)"
-        )
     if profile is not None:
         _profile(profile)
     results = store.Store(results_dir)
     found = _find_compare_runs(results, methods, env, profile, parse_overrides(set_ or []))
-    metrics_by_env = {e: analysis.compare_methods(runs, threshold=0.0) for e, runs in found.items()}
+    metrics_by_env = {
+        e: analysis.compare_methods(runs, threshold=experiments.THRESHOLDS[e])
+        for e, runs in found.items()
+    }
     all_rows = [row for ms in metrics_by_env.values() for row in _metrics_rows(ms)]
     if fmt == "json":
         out.print_json(json.dumps(all_rows))
@@ -480,10 +470,12 @@ def compare(
     for e, runs in found.items():
         metrics = metrics_by_env[e]
         prof = runs[0].spec.profile
+        thr = experiments.THRESHOLDS[e]
+        window = "10-episode" if e in ("maze8", "maze16") else "100-episode"
         headers = [
             "method",
             "seeds",
-            "episodes to 0 (median [95% CI])",
+            f"{metrics[0].time_unit} to {thr:g} (median [95% CI])",
             "final return [95% CI]",
             "AUC",
             "IQM final",
@@ -503,7 +495,7 @@ def compare(
             ]
             for m in metrics
         ]
-        title = f"{e} (profile {prof}; threshold 0 on the 10-episode moving average)"
+        title = f"{e} (profile {prof}; threshold {thr:g} on the {window} moving average)"
         if fmt == "markdown":
             lines = [f"**{title}**", "", "| " + " | ".join(headers) + " |"]
             lines.append("|" + " --- |" * len(headers))

@@ -39,8 +39,9 @@ class EnvConfig:
     """Maze only: a text map to use instead of the shipped default layout."""
     layout_seed: int | None = None
     """Maze only: draw a random solvable layout with this seed instead of the default."""
-    max_episode_steps: int = 500  # env steps
-    """Episodes are truncated after this many moves (500 in the thesis)."""
+    max_episode_steps: int = 500  # env steps (agent steps on Atari)
+    """Episodes are truncated after this many moves (maze: 500 in the thesis; Atari:
+    27,000 agent steps = 108,000 frames, ALE's default)."""
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,13 @@ class ScheduleConfig:
     """Layers moved between the networks in each iteration (Eq. 4.2, 4.3)."""
     iteration_frozen: tuple[str, ...] = CONV
     """Layers locked after the initial transfer in iterative and shared."""
+    early_stop: Literal["off", "plateau"] = "off"
+    """Stop RL training at convergence: off (equal budgets on the x-axis), or plateau."""
+    early_stop_patience: int = 250_000  # env steps
+    """plateau: stop when the mean return of the last 100 episodes has not beaten its
+    best by early_stop_min_delta for this many RL env steps."""
+    early_stop_min_delta: float = 0.5  # return
+    """plateau: the least rise of the 100-episode mean that counts as progress."""
 
 
 @dataclass(frozen=True)
@@ -368,6 +376,15 @@ def validate(spec: RunSpec) -> None:
     need(spec.env.max_episode_steps >= 1, "env.max_episode_steps", "must be >= 1")
     need(spec.checkpoint_interval_s > 0, "checkpoint_interval_s", "must be > 0")
     need(spec.log_interval >= 1, "log_interval", "must be >= 1")
+    need(s.early_stop_patience >= 1, "schedule.early_stop_patience", "must be >= 1")
+    atari = spec.env.id in ATARI_ENVS
+    need(
+        atari or p.target == "stack",
+        "practice.target",
+        "last_frame is for Atari's frame stacks (valid on the maze: stack)",
+    )
+    if atari and (spec.env.map_file is not None or spec.env.layout_seed is not None):
+        raise UsageError("env.map_file and env.layout_seed are for the maze, not Atari")
     if spec.env.map_file is not None and spec.env.layout_seed is not None:
         raise UsageError("env.map_file and env.layout_seed: give one or the other, not both")
 
@@ -384,10 +401,10 @@ def paper_spec(env: str, method: str) -> RunSpec:
         raise UsageError(f"unknown method {method!r} (valid: {', '.join(METHODS)})")
     if env in MAZE_ENVS:
         return RunSpec(env=EnvConfig(id=env), method=method)
-    # Atari (Table 5.2, Sections 5.3-5.5): listed now, runnable with the Atari issue.
+    # Atari: Table 5.2 and Sections 5.3-5.5.
     eps_steps = 1_000_000 if method == "base" else 250_000
     return RunSpec(
-        env=EnvConfig(id=env, max_episode_steps=108_000),
+        env=EnvConfig(id=env, max_episode_steps=27_000),
         method=method,
         dqn=DQNConfig(
             batch_size=64,
@@ -415,6 +432,8 @@ def paper_spec(env: str, method: str) -> RunSpec:
             shared_initial_practice=250_000,
             iteration_frozen=(),
         ),
+        checkpoint_interval_s=1_800.0,  # an Atari checkpoint holds the 7 GB replay
+        log_interval=1_000,
     )
 
 
@@ -466,18 +485,56 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
             ),
             log_interval=10,
         )
-    # Atari profiles arrive with the Atari issue; shrink generously for listing.
-    scale = 100 if profile == "quick" else 10_000
-    s = spec.schedule
+    return _shrink_atari(spec, profile)
+
+
+def _shrink_atari(spec: RunSpec, profile: str) -> RunSpec:
+    """Atari budgets divided: quick (1/20 RL, 1/200 practice) fits a CPU afternoon per
+    run; smoke is a few hundred steps with games cut short, for tests."""
+    d, p, s = spec.dqn, spec.practice, spec.schedule
+    if profile == "quick":
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            dqn=dataclasses.replace(
+                d,
+                replay_capacity=100_000,
+                epsilon=dataclasses.replace(d.epsilon, decay_steps=d.epsilon.decay_steps // 20),
+            ),
+            practice=dataclasses.replace(p, memory_size=10_000, initial_steps=5_000),
+            schedule=dataclasses.replace(
+                s,
+                rl_budget=100_000,
+                iteration_rl=25_000,
+                shared_initial_rl=25_000,
+                shared_initial_practice=1_250,
+                early_stop_patience=25_000,
+            ),
+            checkpoint_interval_s=600.0,
+        )
     return dataclasses.replace(
         spec,
         profile=profile,
+        env=dataclasses.replace(spec.env, max_episode_steps=150),
+        dqn=dataclasses.replace(
+            d,
+            replay_capacity=1_000,
+            learning_starts=200,
+            target_update_env_steps=100,
+            epsilon=dataclasses.replace(d.epsilon, decay_steps=400),
+        ),
+        practice=dataclasses.replace(p, memory_size=300, initial_steps=3, iteration_steps=2),
         schedule=dataclasses.replace(
             s,
-            rl_budget=max(1, s.rl_budget // scale),
-            iteration_rl=max(1, s.iteration_rl // scale),
-            shared_initial_rl=max(1, s.shared_initial_rl // scale),
+            rl_budget=400,
+            n_iter=2,
+            iteration_rl=150,
+            shared_initial_rl=150,
+            shared_initial_practice=2,
+            early_stop_patience=200,
         ),
+        checkpoint_interval_s=600.0,
+        log_interval=10,
     )
 
 

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from practicecli import losses, store
-from practicecli.config import MAZE_ENVS, RunSpec, to_dict
+from practicecli.config import ATARI_ENVS, MAZE_ENVS, RunSpec, to_dict
 from practicecli.errors import RunFailure, UsageError
 from practicecli.methods import (
     Collect,
@@ -42,7 +42,7 @@ from practicecli.methods import (
     needs_practice_network,
 )
 from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer_layers
-from practicecli.replay import Batch, ReplayMemory
+from practicecli.replay import ATARI_HEADROOM, Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
 
 CHECKPOINT = "_checkpoint.pt"
@@ -94,10 +94,11 @@ def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
             map_file=e.map_file,
             layout_seed=e.layout_seed,
         )
-    raise UsageError(
-        f"environment {e.id!r} is listed but not runnable in this version "
-        f"(runnable: {', '.join(MAZE_ENVS)})"
-    )
+    if e.id in ATARI_ENVS:
+        from practicecli.envs.atari import make_atari
+
+        return make_atari(e.id, max_episode_steps=e.max_episode_steps)
+    raise UsageError(f"unknown environment {e.id!r} (valid: {', '.join(MAZE_ENVS + ATARI_ENVS)})")
 
 
 @dataclass
@@ -113,6 +114,9 @@ class Counters:
     phase_progress: int = 0  # episodes, env steps or gradient steps done in the phase
     wall_s: float = 0.0  # seconds of wall time spent, over all sessions
     phase_wall_s: dict[str, float] = field(default_factory=dict)  # seconds per phase kind
+    stopped_early_at: int = -1  # RL env step at which the early-stopping rule fired
+    best_mean: float = float("-inf")  # early stopping: best mean of the last 100 returns
+    best_mean_step: int = 0  # early stopping: RL env step of that best
 
 
 @dataclass
@@ -165,14 +169,23 @@ class Engine:
         self.env = make_env(spec)
         space = self.env.observation_space
         assert space.shape is not None
-        self.obs_shape: tuple[int, ...] = tuple(space.shape)  # (H, W, C) uint8
-        h, w, c = self.obs_shape
+        self.obs_shape: tuple[int, ...] = tuple(space.shape)
+        # The maze gives (H, W, C) RGB images; Atari gives (4, 84, 84) frame stacks.
+        self.channels_first = spec.env.id in ATARI_ENVS
+        if self.channels_first:
+            c, h, w = self.obs_shape
+        else:
+            h, w, c = self.obs_shape
+        # Δs over the whole observation, or (Atari) only its newest frame
+        self.target_channels = 1 if spec.practice.target == "last_frame" else c
         self.num_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
         dev = self.device
         self.q_net = QNetwork(c, h, w, self.num_actions).to(dev)
         self.practice_net: PracticeNetwork | None = None
         if needs_practice_network(spec):
-            self.practice_net = PracticeNetwork(c, h, w, self.num_actions, (c, h, w)).to(dev)
+            self.practice_net = PracticeNetwork(
+                c, h, w, self.num_actions, (self.target_channels, h, w)
+            ).to(dev)
         if spec.dqn.target_update_env_steps == 1:
             # Synced after every step (Table 5.1): the target equals the online network
             # as it was before the update, so no copy is needed.
@@ -193,10 +206,10 @@ class Engine:
             self.practice_opt = torch.optim.Adam(
                 self.practice_net.parameters(), lr=spec.practice.lr, fused=True
             )
-        self.replay = ReplayMemory(d.replay_capacity, self.obs_shape)
+        self.replay = self._memory(d.replay_capacity)
         self.practice_memory: ReplayMemory | None = None
         if any(isinstance(p, Collect) for p in self.schedule):
-            self.practice_memory = ReplayMemory(spec.practice.memory_size, self.obs_shape)
+            self.practice_memory = self._memory(spec.practice.memory_size)
         self.frozen: tuple[str, ...] = ()
         # The episode in progress (RL only).
         self._obs: np.ndarray | None = None
@@ -217,10 +230,26 @@ class Engine:
             return torch.autocast(self.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
+    def _memory(self, capacity: int) -> ReplayMemory:
+        if self.channels_first:  # frame stacks: each frame stored once
+            k, h, w = self.obs_shape
+            return ReplayMemory(capacity, (h, w), stack=k, headroom=ATARI_HEADROOM)
+        return ReplayMemory(capacity, self.obs_shape)
+
+    def _to_device(self, a: np.ndarray) -> torch.Tensor:
+        t = torch.from_numpy(a)
+        if self.device.type == "cuda":
+            return t.pin_memory().to(self.device, non_blocking=True)
+        return t
+
+    def _nchw_u8(self, obs: np.ndarray) -> torch.Tensor:
+        """uint8 observations as (B, C, H, W) on the device (a view for the maze)."""
+        t = self._to_device(obs)
+        return t if self.channels_first else t.permute(0, 3, 1, 2)
+
     def _to_input(self, obs: np.ndarray) -> torch.Tensor:
-        """uint8 (B, H, W, C) -> float (B, C, H, W) in [0, 1], channels-last in memory."""
-        t = torch.from_numpy(obs).to(self.device, non_blocking=True)
-        return t.permute(0, 3, 1, 2).float().div_(255.0)
+        """uint8 observations -> float (B, C, H, W) in [0, 1]."""
+        return self._nchw_u8(obs).float().div_(255.0)
 
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
@@ -228,7 +257,7 @@ class Engine:
         if self.counters.phase == 0 and self.counters.phase_progress == 0 and not self.rows:
             self._write_manifest("running")
         n = len(self.schedule)
-        while self.counters.phase < n:
+        while self.counters.phase < n and self.counters.stopped_early_at < 0:
             i = self.counters.phase
             phase = self.schedule[i]
             t0 = time.monotonic()
@@ -285,10 +314,11 @@ class Engine:
         obs = self._reset_env()
         for _ in range(phase.transitions):
             action = int(self.act_rng.integers(self.num_actions))
-            nxt, _, term, trunc, _ = env.step(action)
-            mem.add(obs, action, 0.0, nxt, bool(term), bool(trunc))
+            nxt, _, term, trunc, info = env.step(action)
+            over = game_over(term, trunc, info)
+            mem.add(obs, action, 0.0, nxt, bool(term), bool(trunc), over)
             self.counters.env_interactions += 1
-            obs = self._reset_env() if (term or trunc) else nxt
+            obs = self._reset_env() if over else nxt
             self.reporter.advance()
         self._obs = None  # RL training starts from a fresh episode
 
@@ -319,11 +349,12 @@ class Engine:
         """The practice loss of one minibatch, through the full or the sliced head."""
         net = self.practice_net
         assert net is not None
-        obs_u8 = torch.from_numpy(batch.obs).to(self.device)
-        next_u8 = torch.from_numpy(batch.next_obs).to(self.device)
-        x = obs_u8.permute(0, 3, 1, 2).float().div_(255.0)
-        delta = losses.state_difference(obs_u8, next_u8).permute(0, 3, 1, 2)
-        actions = torch.from_numpy(batch.actions).to(self.device)
+        obs_u8 = self._nchw_u8(batch.obs)
+        next_u8 = self._nchw_u8(batch.next_obs)
+        x = obs_u8.float().div_(255.0)
+        tc = self.target_channels
+        delta = losses.state_difference(obs_u8[:, -tc:], next_u8[:, -tc:])
+        actions = self._to_device(batch.actions)
         with self.autocast():
             if self.spec.practice.head == "taken":
                 pred = net.predict_taken(x, actions)
@@ -355,11 +386,12 @@ class Engine:
                 self._ep_return, self._ep_length = 0.0, 0
             eps = epsilon_at(d.epsilon, c.episode, c.env_step)
             action = self.act(self._obs, eps)
-            nxt, reward, term, trunc, _ = env.step(action)
-            self.replay.add(self._obs, action, float(reward), nxt, bool(term), bool(trunc))
+            nxt, reward, term, trunc, info = env.step(action)
+            over = game_over(term, trunc, info)  # Atari: a lost life ends no game
+            self.replay.add(self._obs, action, float(reward), nxt, bool(term), bool(trunc), over)
             c.env_step += 1
             c.env_interactions += 1
-            self._ep_return += float(reward)
+            self._ep_return += float(info.get("raw_reward", reward))  # the game's score
             self._ep_length += 1
             if len(self.replay) >= d.learning_starts and c.env_step % d.train_every == 0:
                 loss = self.dqn_update(self.replay.sample(d.batch_size, self.replay_rng))
@@ -369,22 +401,36 @@ class Engine:
             if phase.unit == "env_steps":
                 c.phase_progress += 1
                 self.reporter.advance()
-            if term or trunc:
+            if over:
                 self._end_episode(eps, bool(term))
                 if phase.unit == "episodes":
                     c.phase_progress += 1
                     self.reporter.advance()
+                if self._should_stop_early():
+                    c.stopped_early_at = c.env_step
+                    return
                 if c.phase_progress < phase.amount:
                     self._maybe_checkpoint()
             else:
                 self._obs = nxt
+
+    def _should_stop_early(self) -> bool:
+        """The plateau rule: no new best 100-episode mean for ``patience`` RL steps."""
+        s, c = self.spec.schedule, self.counters
+        if s.early_stop == "off" or len(self.rows) < 100:
+            return False
+        mean = float(np.mean([r["return"] for r in self.rows[-100:]]))
+        if mean > c.best_mean + s.early_stop_min_delta:
+            c.best_mean, c.best_mean_step = mean, c.env_step
+            return False
+        return c.env_step - c.best_mean_step >= s.early_stop_patience
 
     def act(self, obs: np.ndarray, eps: float) -> int:
         """ε-greedy: the random draw comes first, so the RNG stream is the same either way."""
         if self.act_rng.random() < eps:
             return int(self.act_rng.integers(self.num_actions))
         with torch.inference_mode(), self.autocast():
-            q = self.q_net(self._to_input(obs[None]))
+            q = self.q_net(self._to_input(np.asarray(obs)[None]))
         return int(q.argmax(dim=1).item())
 
     def dqn_update(self, batch: Batch) -> torch.Tensor:
@@ -392,9 +438,9 @@ class Engine:
         d = self.spec.dqn
         obs = self._to_input(batch.obs)
         next_obs = self._to_input(batch.next_obs)
-        actions = torch.from_numpy(batch.actions).to(self.device)
-        rewards = torch.from_numpy(batch.rewards).to(self.device)
-        terminated = torch.from_numpy(batch.terminated).to(self.device)
+        actions = self._to_device(batch.actions)
+        rewards = self._to_device(batch.rewards)
+        terminated = self._to_device(batch.terminated)
         with torch.no_grad(), self.autocast():
             next_q = self.target_net(next_obs).float()
         y = losses.td_target(rewards, next_q, terminated, d.gamma)
@@ -627,6 +673,14 @@ class Engine:
         ):
             with contextlib.suppress(FileNotFoundError):
                 (self.run_dir / name).unlink()
+
+
+def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:
+    """Whether the environment must be reset: Atari's ``info`` tells a lost life
+    (terminal for the learner only) from the end of the game."""
+    if truncated:
+        return True
+    return bool(info.get("game_over", terminated))
 
 
 def run_one(

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from practicecli.config import ATARI_ENVS, MAZE_ENVS, RunSpec, resolve
+from practicecli.config import ATARI_ENVS, RunSpec, resolve
 from practicecli.errors import UsageError
 
 Kind = Literal["maze_layout", "atari_frame", "reward", "epsilon", "activations", "table"]
@@ -34,11 +34,6 @@ class Figure:
     threshold: float | None = None  # the thesis's dotted line
     source: str = ""  # where it is in the thesis
 
-    @property
-    def runnable(self) -> bool:
-        """All its runs use environments this version can run."""
-        return all(p.env in MAZE_ENVS for p in self.panels)
-
     def run_keys(self) -> list[tuple[str, str]]:
         """(env, method) pairs, in drawing order, without repeats."""
         keys: list[tuple[str, str]] = []
@@ -51,6 +46,11 @@ class Figure:
     def specs(self, profile: str, overrides: dict[str, str] | None = None) -> list[RunSpec]:
         return [resolve(env, m, profile, overrides) for env, m in self.run_keys()]
 
+
+# The dotted threshold lines. Maze: 0 (Section 5.3.1). The thesis draws Atari
+# thresholds without giving their values; our reading: Pong 0 (as many points won as
+# lost), Breakout 20 and Freeway 20 (well above random play, 1.7 and 0).
+THRESHOLDS = {"maze8": 0.0, "maze16": 0.0, "pong": 0.0, "breakout": 20.0, "freeway": 20.0}
 
 BO = ("base", "one-step")
 BOI = ("base", "one-step", "iterative")

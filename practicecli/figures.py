@@ -16,7 +16,7 @@ from matplotlib.figure import Figure as MplFigure
 from practicecli import analysis, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
 from practicecli.errors import PracticeError, RunFailure
-from practicecli.experiments import Figure
+from practicecli.experiments import THRESHOLDS, Figure
 
 
 @dataclass
@@ -57,6 +57,51 @@ def draw_maze_layout(fig_def: Figure, figures_dir: Path, overrides: dict[str, st
     return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
 
 
+def draw_atari_frame(fig_def: Figure, figures_dir: Path) -> Drawn:
+    """A raw RGB frame of the game, as the emulator draws it (before preprocessing)."""
+    from practicecli.envs.atari import GAMES, raw_frame
+
+    game = fig_def.panels[0].env
+    fig, ax = plt.subplots(figsize=(3.2, 4.2))
+    plots.plot_image(ax, raw_frame(game), f"Atari 2600 {GAMES[game]}")
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
+
+
+def draw_epsilon(
+    fig_def: Figure,
+    results: store.Store,
+    figures_dir: Path,
+    profile: str | None,
+    overrides: dict[str, str],
+    seeds: list[int] | None,
+) -> Drawn:
+    """ε as logged at the end of each episode of the runs (not recomputed)."""
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds)
+    analysis.require_complete(fr)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    panel = fig_def.panels[0]
+    curves, n_seeds, used = {}, {}, {}
+    grid = np.array([])
+    for method in panel.methods:
+        runs = fr.runs[(panel.env, method)]
+        grid, matrix = analysis.epsilon_curves(runs)
+        mean, low, high, _count = stats.curve_band(matrix)
+        curves[method] = (mean, low, high)
+        n_seeds[method] = used[f"{panel.env}/{method}"] = len(runs.seeds)
+    plots.plot_curves(
+        ax,
+        grid,
+        curves,
+        xlabel="RL env steps",
+        ylabel="ε (logged at episode ends)",
+        title=f"{panel.env}  [profile {fr.profile}]",
+        threshold=None,
+        n_seeds=n_seeds,
+    )
+    fig.suptitle(fig_def.title, fontsize=10)
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), fr.profile, used)
+
+
 def draw_reward(
     fig_def: Figure,
     results: store.Store,
@@ -90,7 +135,7 @@ def draw_reward(
             xlabel="RL episodes" if maze else "RL env steps",
             ylabel="return per episode" if maze else "mean return of the last 100 episodes",
             title=f"{title}  [profile {fr.profile}]",
-            threshold=fig_def.threshold,
+            threshold=THRESHOLDS[panel.env] if fig_def.threshold is not None else None,
             n_seeds=n_seeds,
         )
         if maze:
@@ -121,11 +166,37 @@ TABLE5_1_ROWS = [
 ]
 
 
+TABLE5_2_ROWS = [
+    ("Mini-batch size", "dqn.batch_size"),
+    ("Replay buffer size", "dqn.replay_capacity"),
+    ("Target network update frequency (env steps)", "dqn.target_update_env_steps"),
+    ("Discount factor", "dqn.gamma"),
+    ("Learning rate (practice, Adam)", "practice.lr"),
+    ("Learning rate (RL training, RMSprop)", "dqn.lr"),
+    ("Epsilon: linear from", "dqn.epsilon.start"),
+    ("Epsilon: linear to", "dqn.epsilon.end"),
+    ("Epsilon decay (env steps; practice methods)", "dqn.epsilon.decay_steps"),
+    ("Updates: one per (env steps)", "dqn.train_every"),
+    ("Learning starts (env steps)", "dqn.learning_starts"),
+    ("RL budget d_tr(0) (env steps)", "schedule.rl_budget"),
+    ("Early stopping", "schedule.early_stop"),
+    ("Practice memory n_pr (transitions)", "practice.memory_size"),
+    ("Initial practice d_pr(0) (gradient steps)", "practice.initial_steps"),
+    ("Practice target", "practice.target"),
+    ("Iterations N_iter", "schedule.n_iter"),
+    ("Short RL training d_tr(k) (env steps)", "schedule.iteration_rl"),
+    ("Short practice d_pr(k) (gradient steps)", "practice.iteration_steps"),
+    ("Shared: RL before practice d_itr(0) (env steps)", "schedule.shared_initial_rl"),
+    ("Shared: delayed practice d_pr(0) (gradient steps)", "schedule.shared_initial_practice"),
+]
+
+
 def table_rows(spec: RunSpec) -> list[tuple[str, str]]:
     from practicecli.config import flatten
 
     flat = flatten(spec)
-    return [(label, format_value(flat[key])) for label, key in TABLE5_1_ROWS]
+    rows = TABLE5_1_ROWS if spec.env.id in MAZE_ENVS else TABLE5_2_ROWS
+    return [(label, format_value(flat[key])) for label, key in rows]
 
 
 def draw_table(
@@ -174,14 +245,14 @@ def draw(
 ) -> Drawn:
     """Draw one figure or table; raise a PracticeError saying why it cannot be drawn."""
     ov = overrides or {}
-    if not all(p.env in MAZE_ENVS for p in fig_def.panels):
-        raise RunFailure(
-            f"{fig_def.id}: needs the Atari environments, which this version cannot run yet"
-        )
     if fig_def.kind == "maze_layout":
         return draw_maze_layout(fig_def, figures_dir, ov)
+    if fig_def.kind == "atari_frame":
+        return draw_atari_frame(fig_def, figures_dir)
     if fig_def.kind == "reward":
         return draw_reward(fig_def, results, figures_dir, profile, ov, seeds)
+    if fig_def.kind == "epsilon":
+        return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds)
     if fig_def.kind == "table":
         return draw_table(fig_def, results, figures_dir, profile, ov)
     raise RunFailure(f"{fig_def.id}: the {fig_def.kind} figures are not drawn by this version yet")

@@ -12,3 +12,14 @@ torch.set_num_threads(min(2, os.cpu_count() or 1))
 @pytest.fixture
 def results_dir(tmp_path):
     return tmp_path / "results"
+
+
+@pytest.fixture
+def cli():
+    """The real `practice` CLI through Typer's CliRunner."""
+    from typer.testing import CliRunner
+
+    from practicecli.cli import app
+
+    runner = CliRunner()
+    return lambda *args: runner.invoke(app, [str(a) for a in args])

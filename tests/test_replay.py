@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from practicecli.replay import ReplayMemory
+from practicecli.replay import ATARI_HEADROOM, ReplayMemory
 
 
 def frame(i):
@@ -84,3 +84,96 @@ def test_state_dict_roundtrip():
     b = other.sample(50, np.random.default_rng(5))
     for x, y in zip(a, b, strict=True):
         assert np.array_equal(x, y)
+
+
+# -- frame stacks (Atari) ------------------------------------------------------------
+
+
+def stream_play(mem, games, k=4):
+    """Feed ``mem`` as the engine does and return {first frame value: obs seen}.
+
+    games: list of (lives, steps per life, truncated). Frame values count up by one per
+    env step, so every stack is identifiable; the stack seen by the agent is built as
+    FrameStackObservation does (repeat the reset frame, keep going across life losses).
+    """
+    seen: dict[int, tuple[np.ndarray, np.ndarray, bool]] = {}
+    v = 0
+    for lives, per_life, truncated in games:
+        stack = [v] * k
+        for life in range(lives):
+            for t in range(per_life):
+                obs = np.stack([np.full((3, 3), x % 256, np.uint8) for x in stack])
+                v += 1
+                nstack = [*stack[1:], v]
+                nxt = np.stack([np.full((3, 3), x % 256, np.uint8) for x in nstack])
+                last_step = t == per_life - 1
+                game_over = last_step and life == lives - 1
+                term = last_step and not (game_over and truncated)
+                mem.add(obs, v % 3, float(v), nxt, term, game_over and truncated, game_over)
+                seen[int(obs[-1, 0, 0])] = (obs, nxt, term)
+                stack = nstack
+        v += 1  # the next game's reset frame is a new frame
+    return seen
+
+
+def test_stacks_equal_what_the_agent_saw_across_lives_games_and_wraparound():
+    mem = ReplayMemory(40, (3, 3), stack=4, headroom=0.25)
+    # 3 games: lives of 5 steps, then a truncated game, then wrap around several times
+    seen = stream_play(mem, [(3, 5, False), (2, 4, True), (1, 3, False)] * 4)
+    assert len(mem) == 40
+    b = mem.sample(2000, np.random.default_rng(0))
+    newest = b.obs[:, -1, 0, 0]
+    for i in range(len(newest)):
+        obs, nxt, term = seen[int(newest[i])]
+        assert np.array_equal(b.obs[i], obs)
+        assert np.array_equal(b.next_obs[i], nxt)
+        assert b.terminated[i] == term
+    # a life loss is terminal for the learner but the stack goes on: 4 frames, no repeat
+    lost = b.terminated & (b.next_obs[:, 0, 0, 0] != b.next_obs[:, 1, 0, 0])
+    assert lost.any()
+
+
+def test_stack_at_a_reset_repeats_the_first_frame_only():
+    mem = ReplayMemory(20, (3, 3), stack=4)
+    stream_play(mem, [(1, 6, False), (1, 6, False)])
+    b = mem.get(np.arange(mem.live))
+    # slot 0: first frame of game 1, repeated; slot 2: frames 0,0,1,2
+    assert b.obs[0, :, 0, 0].tolist() == [0, 0, 0, 0]
+    assert b.obs[2, :, 0, 0].tolist() == [0, 0, 1, 2]
+    assert b.next_obs[2, :, 0, 0].tolist() == [0, 1, 2, 3]
+    # slot 7 is game 2's reset frame (value 7): never mixed with game 1's frames
+    assert b.obs[7, :, 0, 0].tolist() == [7, 7, 7, 7]
+    assert b.obs[8, :, 0, 0].tolist() == [7, 7, 7, 8]
+
+
+def test_evicted_frames_are_never_sampled():
+    mem = ReplayMemory(10, (3, 3), stack=4)
+    seen = stream_play(mem, [(1, 37, False)])
+    b = mem.sample(500, np.random.default_rng(3))
+    newest = b.obs[:, -1, 0, 0].astype(int)
+    assert newest.min() >= 37 - 10  # only the 10 newest transitions (some lose their stack)
+    for i in range(len(newest)):
+        assert np.array_equal(b.obs[i], seen[newest[i]][0])
+
+
+def test_atari_transition_costs_one_frame_and_six_bytes():
+    mem = ReplayMemory(1000, (84, 84), stack=4, headroom=ATARI_HEADROOM)
+    assert mem.bytes_per_slot() == 84 * 84 + 1 + 4 + 1
+    # even if every spare slot for games' final frames were used
+    assert mem.nbytes / mem.capacity < 7200
+
+
+def test_stack_state_dict_roundtrip_after_wraparound():
+    mem = ReplayMemory(15, (3, 3), stack=4)
+    stream_play(mem, [(2, 7, False)] * 3)
+    other = ReplayMemory(15, (3, 3), stack=4)
+    other.load_state_dict(mem.state_dict())
+    a = mem.sample(80, np.random.default_rng(9))
+    b = other.sample(80, np.random.default_rng(9))
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x, y)
+    stream_play(mem, [(1, 4, False)])
+    stream_play(other, [(1, 4, False)])
+    assert np.array_equal(
+        mem.sample(30, np.random.default_rng(1)).obs, other.sample(30, np.random.default_rng(1)).obs
+    )

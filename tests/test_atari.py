@@ -1,0 +1,176 @@
+"""Atari: the DeepMind wrapper chain on the real ale-py games, practice on stacks,
+the Table 5.2 schedules, and a smoke run of every Atari figure through the CLI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from practicecli import experiments
+from practicecli.config import resolve
+from practicecli.engine import Engine
+from practicecli.envs.atari import make_atari
+from practicecli.methods import Collect, Practice, Train, Transfer, build_schedule
+
+
+@pytest.mark.parametrize(("game", "actions"), [("pong", 6), ("breakout", 4), ("freeway", 3)])
+def test_chain_shapes_and_minimal_action_sets(game, actions):
+    env = make_atari(game)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (4, 84, 84) and obs.dtype == np.uint8
+    assert env.observation_space.shape == (4, 84, 84)
+    assert env.action_space.n == actions
+    # after a reset the stack is the first frame, four times
+    assert all(np.array_equal(obs[i], obs[0]) for i in range(4))
+    obs2, *_ = env.step(0)
+    assert np.array_equal(obs2[:3], obs[1:])  # the stack shifts by one frame per step
+
+
+def _noops(game, seed):
+    env = make_atari(game)
+    _, info = env.reset(seed=seed)
+    return info["episode_frame_number"]
+
+
+def test_noop_starts_are_seeded_and_fire_is_pressed_on_reset():
+    # Freeway has no FIRE: only 1..30 no-op frames before the first observation
+    frames = [_noops("freeway", s) for s in range(6)]
+    assert all(1 <= f <= 30 for f in frames)
+    assert len(set(frames)) > 1  # the number of no-ops is drawn
+    assert frames == [_noops("freeway", s) for s in range(6)]  # and seeded
+    # Breakout needs FIRE: after the no-ops, FIRE and action 2, 4 frames each
+    for s in range(4):
+        f = _noops("breakout", s)
+        assert 1 + 8 <= f <= 30 + 8
+
+
+def test_life_loss_is_terminal_for_the_learner_only_and_scores_are_raw():
+    env = make_atari("breakout")
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    life_losses, clipped, raw = 0, 0.0, 0.0
+    for _ in range(5000):
+        _obs, r, term, _trunc, info = env.step(int(rng.integers(4)))
+        assert r == np.sign(info["raw_reward"])  # the learner sees clipped rewards
+        clipped += r
+        raw += info["raw_reward"]
+        if info["life_lost"]:
+            life_losses += 1
+            assert term and not info["game_over"]  # terminal for the learner only
+            assert info["lives"] == 5 - life_losses
+        if info["game_over"]:
+            assert term and info["lives"] == 0
+            break
+    assert life_losses == 4  # five lives, four lost before the game is over
+    assert raw >= clipped >= 0
+    # the sign clip of the chain maps Breakout's 4- and 7-point bricks to 1
+    wrapper = env
+    while not isinstance(wrapper, __import__("gymnasium").wrappers.TransformReward):
+        wrapper = wrapper.env
+    assert [wrapper.func(x) for x in (7.0, 4.0, 1.0, 0.0, -1.0)] == [1, 1, 1, 0, -1]
+
+
+def test_pong_has_no_lives_to_lose():
+    env = make_atari("pong")
+    env.reset(seed=0)
+    for _ in range(300):
+        _, _, term, _, info = env.step(1)
+        assert not info["life_lost"] and not term
+
+
+def test_iterative_and_shared_schedules_with_table_5_2():
+    it = build_schedule(resolve("breakout", "iterative", "paper"))
+    assert it[:3] == [
+        Collect(100_000),
+        Practice(1_000_000, "practice_memory"),
+        Transfer("practice", "q", ("conv1", "conv2", "conv3")),
+    ]
+    trains = [p for p in it if isinstance(p, Train)]
+    assert trains == [Train(500_000, "env_steps")] * 4  # 2M RL steps; N_iter=40 is a cap
+    assert [p for p in it if isinstance(p, Practice)][1:] == [Practice(100, "practice_memory")] * 3
+    assert not any(type(p).__name__ == "Freeze" for p in it)  # nothing frozen on Atari
+    assert Transfer("q", "practice", ("fc",)) in it
+
+    sh = build_schedule(resolve("freeway", "shared", "paper"))
+    assert not any(isinstance(p, Collect) for p in sh)  # no practice collection
+    assert sh[0] == Train(500_000, "env_steps")
+    assert sh[2] == Practice(250_000, "replay")  # delayed practice on the RL replay
+    assert sum(p.amount for p in sh if isinstance(p, Train)) == 2_000_000
+
+    base = resolve("pong", "base", "paper")
+    assert base.dqn.epsilon.decay_steps == 1_000_000
+    assert resolve("pong", "one-step", "paper").dqn.epsilon.decay_steps == 250_000
+    assert (base.dqn.batch_size, base.dqn.replay_capacity, base.dqn.train_every) == (
+        64,
+        1_000_000,
+        4,
+    )
+
+
+@pytest.mark.parametrize("target", ["stack", "last_frame"])
+def test_practice_target_on_stacks(tmp_path, target):
+    spec = resolve("breakout", "one-step", "smoke", {"practice.target": target})
+    eng = Engine(spec, 0, tmp_path / "run", torch.device("cpu"))
+    assert eng.practice_net is not None and eng.practice_memory is not None
+    channels = 4 if target == "stack" else 1
+    assert eng.practice_net.practice_head.state_shape == (channels, 84, 84)
+    eng._collect(Collect(120))
+    batch = eng.practice_memory.sample(8, np.random.default_rng(0))
+    x = torch.from_numpy(batch.obs).float() / 255
+    delta = (batch.next_obs.astype(np.float32) - batch.obs.astype(np.float32)) / 255
+    delta = torch.from_numpy(delta[:, -channels:])
+    with torch.no_grad():
+        full = eng.practice_net(x)[torch.arange(8), torch.from_numpy(batch.actions)]
+        expected = ((full - delta) ** 2).mean()
+        got = eng.practice_loss(batch)
+    assert torch.allclose(got, expected, rtol=1e-5, atol=1e-7)
+
+
+def test_smoke_run_of_every_atari_figure(cli, tmp_path):
+    figs = ["fig5.6", "fig5.7", "fig5.8", "fig5.9", "fig5.11", "fig5.12", "fig5.13"]
+    r = cli(
+        "run",
+        *figs,
+        "--seeds",
+        "1",
+        "--profile",
+        "smoke",
+        "--device",
+        "cpu",
+        "--results-dir",
+        str(tmp_path / "r"),
+    )
+    assert r.exit_code == 0, r.output
+    df = pd.read_parquet(tmp_path / "r" / "runs")
+    want = {(e, m) for f in figs for e, m in experiments.get_figure(f).run_keys()}
+    assert set(zip(df["env"], df["method"], strict=True)) == want
+    last = df.sort_values("episode").groupby(["env", "method"]).last()
+    for (env, method), row in last.iterrows():
+        spec = resolve(env, method, "smoke")
+        if method == "shared":  # practice on the RL replay: no extra interactions
+            assert row["env_interactions"] == row["env_step"]
+        elif method in ("one-step", "iterative"):
+            assert row["env_interactions"] == row["env_step"] + spec.practice.memory_size
+        else:
+            assert row["env_interactions"] == row["env_step"]
+    # whole games: every row's length is RL steps of one game, summing to the steps
+    for _key, d in df.groupby(["env", "method"]):
+        d = d.sort_values("episode")
+        assert d["env_step"].iloc[-1] == d["length"].sum()
+    r = cli(
+        "plot",
+        *figs,
+        "fig5.2",
+        "fig5.3",
+        "fig5.4",
+        "table5.2",
+        "--results-dir",
+        str(tmp_path / "r"),
+        "--figures-dir",
+        str(tmp_path / "f"),
+    )
+    assert r.exit_code == 0, r.output
+    for f in [*figs, "fig5.2", "fig5.3", "fig5.4", "table5.2"]:
+        assert (tmp_path / "f" / f"{f}.png").stat().st_size > 5_000
