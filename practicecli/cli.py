@@ -91,8 +91,23 @@ def _seeds(n: int) -> list[int]:
 
 # -- list / show ---------------------------------------------------------------------------
 
-SECONDS_PER_ENV_STEP = {"maze8": 0.024, "maze16": 0.12}  # 2-core CPU, fp32
-SECONDS_PER_PRACTICE_STEP = {"maze8": 0.13, "maze16": 0.55}
+# Measured on the project's 2-core CPU, fp32 (README, Performance). Atari env steps:
+# `practice bench throughput` (107 steps/s after learning starts, one update per 4 steps);
+# practice steps: `practice bench practice` (batch 64, the taken-action slice).
+SECONDS_PER_ENV_STEP = {
+    "maze8": 0.024,
+    "maze16": 0.12,
+    "pong": 0.0093,
+    "breakout": 0.0093,
+    "freeway": 0.0093,
+}
+SECONDS_PER_PRACTICE_STEP = {
+    "maze8": 0.13,
+    "maze16": 0.55,
+    "pong": 0.25,
+    "breakout": 0.18,
+    "freeway": 0.16,
+}
 STEPS_PER_EPISODE = {"maze8": 50, "maze16": 120}  # typical average over a paper run
 
 
@@ -102,7 +117,10 @@ def estimate_seconds(spec: RunSpec) -> float | None:
     if env not in SECONDS_PER_ENV_STEP:
         return None
     s = spec.schedule
-    steps = s.rl_budget * min(STEPS_PER_EPISODE[env], spec.env.max_episode_steps)
+    if s.budget_unit == "episodes":
+        steps = s.rl_budget * min(STEPS_PER_EPISODE[env], spec.env.max_episode_steps)
+    else:  # Atari: no updates (and almost no forward passes) before learning starts
+        steps = max(0, s.rl_budget - spec.dqn.learning_starts) + spec.dqn.learning_starts // 20
     practice = 0
     if spec.method in ("one-step", "iterative"):
         practice += spec.practice.initial_steps
@@ -548,6 +566,100 @@ def report(
     else:
         store.write_text(output, text)
         out.print(f"wrote {output}", markup=False)
+
+
+# -- bench -----------------------------------------------------------------------------
+
+bench_app = typer.Typer(
+    help="Benchmarks that print figures (rich table or --json).", no_args_is_help=True
+)
+app.add_typer(bench_app, name="bench")
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+
+
+def _print_bench(rows: list[dict[str, Any]], as_json: bool, title: str) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(rows[0] if len(rows) == 1 else rows) + "\n")
+        return
+    for row in rows:
+        table = Table(title=title)
+        table.add_column("figure")
+        table.add_column("value")
+        for k, v in row.items():
+            if isinstance(v, dict):
+                v = ", ".join(f"{a}={b}" for a, b in v.items())
+            table.add_row(k, f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v))
+        out.print(table)
+
+
+@bench_app.command("replay")
+@_handle
+def bench_replay(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    capacity: Annotated[int, typer.Option("--capacity", help="Transitions to fill.")] = 20_000,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fill a replay with real transitions (random actions): bytes per transition, rates."""
+    from practicecli import bench
+    from practicecli.config import ENVS
+
+    if env not in ENVS:
+        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+    if capacity < 1:
+        raise UsageError(f"--capacity {capacity}: must be >= 1")
+    _print_bench([bench.bench_replay(env, capacity)], as_json, f"replay, {env}")
+
+
+@bench_app.command("practice")
+@_handle
+def bench_practice(
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Environments (default: all five).")
+    ] = None,
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    steps: Annotated[int, typer.Option("--steps", help="Timed updates per head.")] = 5,
+    as_json: JsonOpt = False,
+) -> None:
+    """Practice updates per second, full head vs taken-action slice, and their difference."""
+    from practicecli import bench
+    from practicecli.config import ENVS
+    from practicecli.engine import resolve_device
+
+    envs = env or list(ENVS)
+    for e in envs:
+        if e not in ENVS:
+            raise UsageError(f"--env {e}: unknown environment (valid: {', '.join(ENVS)})")
+    if precision not in PRECISIONS:
+        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+    rows = bench.bench_practice(envs, resolve_device(device), precision, steps)
+    _print_bench(rows, as_json, "practice update")
+
+
+@bench_app.command("throughput")
+@_handle
+def bench_throughput(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    steps: Annotated[int, typer.Option("--steps", help="Atari: total RL env steps.")] = 20_000,
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    as_json: JsonOpt = False,
+) -> None:
+    """Env steps per second of real training (Atari: Table 5.2, replay 100,000; maze:
+    a whole paper-profile base run), after learning starts."""
+    from practicecli import bench
+    from practicecli.config import ENVS
+    from practicecli.engine import resolve_device
+
+    if env not in ENVS:
+        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+    if precision not in PRECISIONS:
+        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+    if steps <= 10_000 and env in ("pong", "breakout", "freeway"):
+        raise UsageError(f"--steps {steps}: must exceed learning_starts=10000")
+    row = bench.bench_throughput(env, steps, resolve_device(device), precision)
+    _print_bench([row], as_json, f"training throughput, {env}")
 
 
 try:  # Typer >= 0.26 vendors click; older versions depend on it.

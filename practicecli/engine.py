@@ -217,6 +217,7 @@ class Engine:
         self._ep_length = 0
         self._env_seeded = False
         self._last_ckpt = time.monotonic()
+        self.last_checkpoint: dict[str, float] = {}  # size and seconds of the latest one
         self._session_start = time.monotonic()
         self._wall_at_start = 0.0
         self._loss_sum = {
@@ -529,6 +530,7 @@ class Engine:
             "versions": store.versions(),
             "git_commit": store.git_commit(),
             "wall_s": round(self._wall(), 3),
+            "last_checkpoint": self.last_checkpoint,
             "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
 
@@ -568,7 +570,7 @@ class Engine:
             "rl_opt": self.rl_opt.state_dict(),
             "frozen": self.frozen,
             "loss_acc": {k: (float(v.item()), self._loss_n[k]) for k, v in self._loss_sum.items()},
-            "replay": self.replay.state_dict(),
+            "replay": _tensors(self.replay.state_dict()),
             "rng": {
                 "act": self.act_rng.bit_generator.state,
                 "replay": self.replay_rng.bit_generator.state,
@@ -585,7 +587,7 @@ class Engine:
             state["practice_net"] = self.practice_net.state_dict()
             state["practice_opt"] = self.practice_opt.state_dict()
         if self.practice_memory is not None and self._needs_practice_later():
-            state["practice_memory"] = self.practice_memory.state_dict()
+            state["practice_memory"] = _tensors(self.practice_memory.state_dict())
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -618,19 +620,26 @@ class Engine:
         self._wall_at_start = self.counters.wall_s
 
     def _checkpoint(self) -> None:
-        """Write the checkpoint atomically with a checksum; keep the previous one."""
+        """Write the checkpoint atomically with a checksum; keep the previous one.
+
+        Streamed to disk (memories as tensor views, never copied in memory), so an
+        Atari checkpoint of a 7 GB replay needs no second 7 GB.
+        """
+        t0 = time.monotonic()
         self.counters.wall_s = self._wall()
-        buf = io.BytesIO()
-        torch.save(self.state_dict(), buf)
-        data = buf.getvalue()
         path = self.run_dir / CHECKPOINT
         digest = self.run_dir / f"{CHECKPOINT}.sha256"
         if path.exists():  # keep the previous checkpoint until the new one is complete
             os.replace(path, self.run_dir / CHECKPOINT_PREV)
             if digest.exists():
                 os.replace(digest, self.run_dir / f"{CHECKPOINT_PREV}.sha256")
-        store.write_bytes(path, data)
-        store.write_text(digest, store.checksum(data) + "\n")
+        with store.atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            torch.save(self.state_dict(), fh)
+        store.write_text(digest, store.file_checksum(path) + "\n")
+        self.last_checkpoint = {
+            "bytes": path.stat().st_size,
+            "seconds": round(time.monotonic() - t0, 3),
+        }
         self._write_rows()
         self._write_manifest("running")
         self._last_ckpt = time.monotonic()
@@ -642,12 +651,11 @@ class Engine:
     def _load_checkpoint_file(self, path: Path) -> dict[str, Any] | None:
         if not path.exists():
             return None
-        data = path.read_bytes()
         digest_file = path.with_name(path.name + ".sha256")
-        if digest_file.exists() and digest_file.read_text().strip() != store.checksum(data):
+        if digest_file.exists() and digest_file.read_text().strip() != store.file_checksum(path):
             return None
-        try:
-            state: dict[str, Any] = torch.load(io.BytesIO(data), weights_only=False)
+        try:  # memory-mapped: the memories are copied into place, not loaded twice
+            state: dict[str, Any] = torch.load(path, weights_only=False, mmap=True)
         except Exception:  # a truncated or corrupt file: fall back
             return None
         if state.get("config_hash") != self.spec.config_hash:
@@ -673,6 +681,17 @@ class Engine:
         ):
             with contextlib.suppress(FileNotFoundError):
                 (self.run_dir / name).unlink()
+
+
+def _tensors(obj: Any) -> Any:
+    """NumPy arrays -> torch tensors sharing their memory, so torch.save streams them."""
+    if isinstance(obj, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(obj))
+    if isinstance(obj, dict):
+        return {k: _tensors(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_tensors(v) for v in obj]
+    return obj
 
 
 def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:

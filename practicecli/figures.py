@@ -219,6 +219,13 @@ def draw_table(
                 spec, used_profile = resolve(panel.env, "iterative", prof, overrides), prof
                 break
     rows = table_rows(spec)
+    if spec.env.id not in MAZE_ENVS:  # base DQN has its own ε schedule (Fig. 5.6)
+        base = resolve(panel.env, "base", used_profile, overrides)
+        at = next(i for i, r in enumerate(rows) if r[0].startswith("Epsilon decay"))
+        rows.insert(
+            at + 1,
+            ("Epsilon decay (env steps; base DQN)", format_value(base.dqn.epsilon.decay_steps)),
+        )
     title = f"{fig_def.source}: {fig_def.title} (profile {used_profile})"
     md = [f"# {title}", "", "| Hyperparameter | Value |", "| --- | --- |"]
     md += [f"| {a} | {b} |" for a, b in rows]

@@ -200,17 +200,24 @@ class ReplayMemory:
 
     # -- checkpoints -----------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        """The live slots only (oldest first) and the counters."""
-        order = (self.front + np.arange(self.live)) % self.slots
+        """The live slots (as views, oldest first: no copy of a 7 GB buffer) and counters."""
+        end = self.front + self.live
+        first = slice(self.front, min(end, self.slots))
+        second = slice(0, max(0, end - self.slots))
         return {
             "capacity": self.capacity,
             "frame_shape": self.frame_shape,
             "stack": self.stack,
             "slots": self.slots,
-            "frames": self.frames[order],
-            "actions": self.actions[order],
-            "rewards": self.rewards[order],
-            "flags": self.flags[order],
+            "segments": [
+                {
+                    "frames": self.frames[part],
+                    "actions": self.actions[part],
+                    "rewards": self.rewards[part],
+                    "flags": self.flags[part],
+                }
+                for part in (first, second)
+            ],
             "transitions": self.transitions,
             "pending": self._pending,
             "pos": self._pos,
@@ -223,11 +230,12 @@ class ReplayMemory:
             or state["stack"] != self.stack
         ):
             raise ValueError("replay checkpoint does not match this memory's shape")
-        n = len(state["flags"])
-        self.frames[:n] = state["frames"]
-        self.actions[:n] = state["actions"]
-        self.rewards[:n] = state["rewards"]
-        self.flags[:n] = state["flags"]
+        n = 0
+        for seg in state["segments"]:
+            k = len(seg["flags"])
+            for name in ("frames", "actions", "rewards", "flags"):
+                getattr(self, name)[n : n + k] = np.asarray(seg[name])
+            n += k
         self.flags[n:] = 0
         self.front = 0
         self.live = n

@@ -228,6 +228,15 @@ def checksum(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def file_checksum(path: Path, chunk: int = 1 << 24) -> str:
+    """sha256 of a file, read in 16 MB chunks (Atari checkpoints are gigabytes)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
 # -- provenance ------------------------------------------------------------------------
 
 

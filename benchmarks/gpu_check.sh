@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# One GPU, under 5 minutes: every Atari figure as a smoke run on cuda, then the paper
+# settings on Breakout for a fixed number of steps (env steps/s after learning starts,
+# fp32 and bf16) and the practice update of every game (updates/s, full head vs slice).
+# Usage, from the repository root with the package installed:  bash benchmarks/gpu_check.sh
+set -euo pipefail
+out="${OUT:-benchmarks/out}"
+mkdir -p "$out"
+results="$(mktemp -d)"
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$out/gpu.txt"
+start=$SECONDS
+practice run fig5.6 fig5.7 fig5.8 fig5.9 fig5.11 fig5.12 fig5.13 --seeds 1 --profile smoke \
+  --device cuda --results-dir "$results" 2>&1 | tail -15
+echo "smoke runs of every Atari figure on cuda: $((SECONDS - start)) s"
+for precision in fp32 bf16; do
+  practice bench throughput --env breakout --steps 30000 --device cuda \
+    --precision "$precision" --json | tee -a "$out/gpu_throughput.jsonl"
+done
+practice bench practice --env maze8 --env maze16 --env breakout --env pong --env freeway \
+  --device cuda --steps 20 --json | tee "$out/gpu_practice.json"
+echo "total: $((SECONDS - start)) s"
+rm -rf "$results"
