@@ -102,6 +102,70 @@ def draw_epsilon(
     return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), fr.profile, used)
 
 
+FRAMED = 8  # filters framed red: the most different maps
+
+
+def draw_activations(
+    fig_def: Figure,
+    results: store.Store,
+    figures_dir: Path,
+    profile: str | None,
+    overrides: dict[str, str],
+) -> Drawn:
+    """Conv-3 maps of one state: practice network after initial practice beside the Q
+    network after RL training (seed 0); the most different filters framed red; linear
+    CKA per layer over a batch of states (claim 7)."""
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, [0])
+    analysis.require_complete(fr)
+    panel = fig_def.panels[0]
+    runs = fr.runs[(panel.env, panel.methods[0])]
+    act = analysis.activations(runs.run_dirs[0], runs.spec, seed=0)
+    framed = [int(i) for i in np.argsort(-act.dissimilarity, kind="stable")[:FRAMED]]
+    fig, axes = plt.subplots(
+        1, 4, figsize=(15, 4.2), gridspec_kw={"width_ratios": [1, 1.6, 1.6, 1.1]}
+    )
+    state = act.state if act.state.ndim == 3 and act.state.shape[-1] == 3 else act.state[-1]
+    plots.plot_image(axes[0], state, "state (newest frame)" if state.ndim == 2 else "state")
+    if state.ndim == 2:
+        axes[0].images[0].set_cmap("gray")
+    plots.plot_feature_grid(
+        axes[1], act.practice_maps, framed, "conv-3, practice network after initial practice"
+    )
+    plots.plot_feature_grid(
+        axes[2], act.trained_maps, framed, "conv-3, Q network after RL training"
+    )
+    d = act.dissimilarity
+    lines = [
+        f"{panel.env}, {panel.methods[0]}, seed 0",
+        f"profile {fr.profile}",
+        "",
+        f"red: the {FRAMED} filters whose maps",
+        "differ most (1 - correlation)",
+        f"1 - corr: median {np.median(d):.2f}",
+        f"  {np.mean(d < 0.1):.0%} of filters below 0.1",
+        "",
+        f"linear CKA over {act.batch} states:",
+        *[f"  {k}: {v:.3f}" for k, v in act.cka.items()],
+    ]
+    axes[3].axis("off")
+    axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=8)
+    fig.suptitle(fig_def.title, fontsize=10)
+    files = save(fig, figures_dir, fig_def.id)
+    md = [
+        f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, seed 0)",
+        "",
+        "| layer | linear CKA (practice after initial practice vs Q after RL) |",
+        "| --- | --- |",
+        *[f"| {k} | {v:.4f} |" for k, v in act.cka.items()],
+        "",
+        f"conv-3, one state: 1 - correlation per filter, median {np.median(d):.3f}; "
+        f"framed red: filters {', '.join(str(int(i)) for i in framed)}",
+    ]
+    md_path = figures_dir / f"{fig_def.id}.md"
+    store.write_text(md_path, "\n".join(md) + "\n")
+    return Drawn(fig_def.id, [*files, md_path], fr.profile, {f"{panel.env}/{panel.methods[0]}": 1})
+
+
 def draw_reward(
     fig_def: Figure,
     results: store.Store,
@@ -260,6 +324,8 @@ def draw(
         return draw_reward(fig_def, results, figures_dir, profile, ov, seeds)
     if fig_def.kind == "epsilon":
         return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds)
+    if fig_def.kind == "activations":
+        return draw_activations(fig_def, results, figures_dir, profile, ov)
     if fig_def.kind == "table":
         return draw_table(fig_def, results, figures_dir, profile, ov)
     raise RunFailure(f"{fig_def.id}: the {fig_def.kind} figures are not drawn by this version yet")

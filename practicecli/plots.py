@@ -82,3 +82,34 @@ def plot_table(ax: Axes, rows: Sequence[Sequence[str]], header: Sequence[str], t
     table.scale(1.0, 1.3)
     ax.set_title(title)
     return ax
+
+
+def plot_feature_grid(
+    ax: Axes, maps: np.ndarray, framed: Sequence[int], title: str, columns: int = 8
+) -> Axes:
+    """Filter maps (filters, h, w) as one mosaic, each map scaled to its own range;
+    the filters in ``framed`` get a red frame."""
+    from matplotlib.patches import Rectangle
+
+    n, h, w = maps.shape
+    rows = -(-n // columns)
+    pad = 1
+    mosaic = np.full((rows * (h + pad) + pad, columns * (w + pad) + pad), np.nan)
+    for i in range(n):
+        r, c = divmod(i, columns)
+        m = maps[i]
+        span = float(m.max() - m.min())
+        scaled = (m - m.min()) / span if span > 0 else np.zeros_like(m)
+        y, x = pad + r * (h + pad), pad + c * (w + pad)
+        mosaic[y : y + h, x : x + w] = scaled
+    ax.imshow(mosaic, cmap="gray", interpolation="nearest", vmin=0, vmax=1)
+    for i in framed:
+        r, c = divmod(int(i), columns)
+        y, x = pad + r * (h + pad), pad + c * (w + pad)
+        ax.add_patch(
+            Rectangle((x - 1, y - 1), w + 1, h + 1, fill=False, edgecolor="red", linewidth=1.5)
+        )
+    ax.set_title(title, fontsize=9)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    return ax

@@ -166,11 +166,40 @@ def test_smoke_run_of_every_atari_figure(cli, tmp_path):
         "fig5.3",
         "fig5.4",
         "table5.2",
+        "fig6.2",
         "--results-dir",
         str(tmp_path / "r"),
         "--figures-dir",
         str(tmp_path / "f"),
     )
     assert r.exit_code == 0, r.output
-    for f in [*figs, "fig5.2", "fig5.3", "fig5.4", "table5.2"]:
+    for f in [*figs, "fig5.2", "fig5.3", "fig5.4", "table5.2", "fig6.2"]:
         assert (tmp_path / "f" / f"{f}.png").stat().st_size > 5_000
+
+
+def test_plateau_early_stopping_rule(tmp_path):
+    spec = resolve(
+        "breakout",
+        "base",
+        "smoke",
+        {"schedule.early_stop": "plateau", "schedule.early_stop_patience": "1000"},
+    )
+    eng = Engine(spec, 0, tmp_path / "run", torch.device("cpu"))
+    c = eng.counters
+
+    def game(ret, steps=100):
+        c.env_step += steps
+        eng.rows.append({"return": ret})
+        return eng._should_stop_early()
+
+    assert not any(game(0.0) for _ in range(99))  # fewer than 100 games: never
+    assert not game(1.0)  # first full window: mean 0.01 is the best so far
+    assert (c.best_mean, c.best_mean_step) == (0.01, 10_000)
+    # rising by less than min_delta (0.5) is no progress; 1,000 steps later it stops
+    assert not any(game(1.0) for _ in range(9))
+    assert game(1.0)
+    assert c.env_step - c.best_mean_step == 1_000
+    off = Engine(resolve("breakout", "base", "smoke"), 0, tmp_path / "off", torch.device("cpu"))
+    off.rows = [{"return": 0.0}] * 200
+    off.counters.env_step = 10**6
+    assert not off._should_stop_early()  # the default: equal budgets, no early stop

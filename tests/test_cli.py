@@ -216,3 +216,13 @@ def test_compare_with_no_results(tmp_path):
     r = invoke("compare", "base", "one-step", "--results-dir", tmp_path)
     assert r.exit_code == 1
     assert "no finished runs" in r.output and "practice run" in r.output
+
+
+def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
+    r = invoke("plot", "fig6.1", "--results-dir", smoke_results / "R", "--figures-dir", tmp_path)
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "fig6.1.png").stat().st_size > 5_000
+    md = (tmp_path / "fig6.1.md").read_text()
+    cka = [float(line.split("|")[2]) for line in md.splitlines() if line.startswith("| conv")]
+    assert len(cka) == 3 and all(0.0 <= v <= 1.0 + 1e-9 for v in cka)
+    assert "framed red: filters" in md

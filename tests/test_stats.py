@@ -64,3 +64,28 @@ def test_curve_band_counts_only_seeds_with_values():
 
 def test_moving_average():
     assert np.allclose(stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 2), [0, 1, 3, 5])
+
+
+def test_linear_cka_hand_values():
+    from practicecli.analysis import linear_cka
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(50, 6))
+    q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    assert linear_cka(x, x) == pytest.approx(1.0)
+    assert linear_cka(x, 3.0 * x @ q + 7.0) == pytest.approx(1.0)  # rotation, scale, shift
+    # two features, each centred column orthogonal to the other's: CKA 0
+    a = np.array([[1.0], [-1.0], [1.0], [-1.0]])
+    b = np.array([[1.0], [1.0], [-1.0], [-1.0]])
+    assert linear_cka(a, b) == pytest.approx(0.0)
+
+
+def test_filter_dissimilarity_hand_values():
+    from practicecli.analysis import filter_dissimilarity
+
+    base = np.array([[[0.0, 1.0], [2.0, 3.0]]])
+    maps_a = np.concatenate([base, base, base, np.zeros((1, 2, 2))])
+    maps_b = np.concatenate([2 * base + 1, -base, np.zeros((1, 2, 2)), np.zeros((1, 2, 2))])
+    d = filter_dissimilarity(maps_a, maps_b)
+    # same up to scale: 0; negated: 2; dead in one only: 1; dead in both: 0
+    assert d.tolist() == pytest.approx([0.0, 2.0, 1.0, 0.0])
