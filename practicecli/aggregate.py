@@ -15,14 +15,19 @@ from practicecli.experiments import Figure
 
 
 def aggregate_figure(results: store.Store, fig: Figure, profile: str | None) -> pd.DataFrame:
-    """Mean, 95% bootstrap band, IQM and seed count of every curve of a reward figure."""
+    """Mean, 95% bootstrap band, IQM and seed count of every curve of a reward figure
+    (or of the logged ε of an epsilon figure), on a common x grid per panel."""
     fr = analysis.load_figure_runs(results, fig, profile)
     analysis.require_complete(fr)
     frames = []
     for panel in fig.panels:
         for method in panel.methods:
             runs = fr.runs[(panel.env, method)]
-            grid, matrix, unit = analysis.seed_curves(runs)
+            if fig.kind == "epsilon":
+                grid, matrix = analysis.epsilon_curves(runs)
+                unit = "env steps"
+            else:
+                grid, matrix, unit = analysis.seed_curves(runs)
             mean, low, high, count = stats.curve_band(matrix)
             iqm = np.array([stats.iqm(matrix[:, j]) for j in range(matrix.shape[1])])
             frames.append(
@@ -52,7 +57,7 @@ def aggregate_figures(
     written: list[Path] = []
     failed: list[str] = []
     for fig in figs:
-        if fig.kind != "reward":
+        if fig.kind not in ("reward", "epsilon"):
             continue
         try:
             df = aggregate_figure(results, fig, profile)

@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from practicecli import analysis, experiments, store
+import numpy as np
+
+from practicecli import analysis, experiments, stats, store
 from practicecli.errors import PracticeError
 
 MIN_SEEDS = 5  # fewer seeds than this: the verdict is inconclusive
@@ -29,7 +31,7 @@ CLAIMS = [
     ),
     Claim(
         2,
-        "fig5.8",
+        "fig5.8+fig5.9",
         "For Pong and Freeway ... the practice for DQN model reached the "
         "threshold value earlier than the base DQN model",
         "env steps to threshold",
@@ -63,7 +65,7 @@ CLAIMS = [
     ),
     Claim(
         7,
-        "fig6.1",
+        "fig6.1+fig6.2",
         "the activations are identical mostly, except for a few filters",
         "similarity of conv-3 activations (after practice vs after RL training)",
     ),
@@ -132,8 +134,185 @@ def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -
         caveats.append(f"shrunk profile `{fr.profile}`")
     if caveats:
         verdict = f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
-    lines.append(f"- **Verdict: {verdict}** (profile {fr.profile}, seeds {sorted(seeds_used)})")
+    lines.append(
+        f"- **Verdict: {verdict}** (profile {fr.profile}, {min(seeds_used)} seeds per run)"
+    )
     return lines
+
+
+def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | None:
+    if not fr.missing:
+        return None
+    which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
+    return [
+        f"- **Verdict: inconclusive** (runs missing: {which}; make them with "
+        f"`{analysis.command_for(fig.id, fr.profile)}`)"
+    ]
+
+
+def _caveated(verdict: str, seeds: set[int], profile: str) -> str:
+    caveats = []
+    if seeds and min(seeds) < MIN_SEEDS:
+        caveats.append(f"only {min(seeds)} seeds")
+    if profile != "paper":
+        caveats.append(f"shrunk profile `{profile}`")
+    if caveats:
+        return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
+    return verdict
+
+
+def _order(a_low: float, a_high: float, b_low: float, b_high: float, better: str) -> str:
+    """Compare two intervals: a above b, below b, or overlapping."""
+    if a_low > b_high:
+        return better
+    if a_high < b_low:
+        return "not supported"
+    return "inconclusive (intervals overlap)"
+
+
+def _early_mean(runs: analysis.MethodRuns, fraction: float = 0.25) -> tuple[float, float, float]:
+    """Mean return of the episodes in the first ``fraction`` of the RL steps, over seeds."""
+    end = float(runs.episodes["env_step"].max())
+    per_seed = []
+    for seed in runs.seeds:
+        d = runs.episodes[runs.episodes["seed"] == seed]
+        early = d[d["env_step"] <= fraction * end]["return"]
+        per_seed.append(float(early.mean()) if len(early) else float("nan"))
+    arr = np.array(per_seed)
+    lo, hi = stats.bootstrap_ci(arr)
+    return float(np.nanmean(arr)), lo, hi
+
+
+def _atari_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
+    figs = [experiments.get_figure(f) for f in claim.figure.split("+")]
+    lines: list[str] = []
+    verdicts: list[str] = []
+    seeds: set[int] = set()
+    prof = "paper"
+    for fig in figs:
+        fr = analysis.load_figure_runs(results, fig, profile)
+        gone = _missing(fig, fr)
+        if gone:
+            return gone
+        prof = fr.profile
+        for panel in fig.panels:
+            runs = {m: fr.runs[(panel.env, m)] for m in panel.methods}
+            thr = experiments.THRESHOLDS[panel.env]
+            metrics = {
+                m.method: m for m in analysis.compare_methods(list(runs.values()), threshold=thr)
+            }
+            for m in metrics.values():
+                seeds.add(m.seeds)
+                t = m.time_to_threshold
+                lines.append(
+                    f"- {panel.env} {m.method}: final (last 100 games) {m.final_mean:.1f} "
+                    f"[{m.final_low:.1f}, {m.final_high:.1f}]; env steps to {thr:g}: "
+                    f"{_fmt(t.median)} [{_fmt(t.low)}, {_fmt(t.high)}], {t.reached:.0%} "
+                    f"reached; interactions {m.env_interactions:,.0f}"
+                )
+            if claim.number == 2:
+                ot = metrics["one-step"].time_to_threshold
+                bt = metrics["base"].time_to_threshold
+                verdicts.append(  # earlier is better: compare the negated step counts
+                    f"{panel.env}: " + _order(-ot.high, -ot.low, -bt.high, -bt.low, "supported")
+                )
+            elif claim.number == 3:
+                o, b = metrics["one-step"], metrics["base"]
+                verdicts.append(
+                    f"{panel.env}: "
+                    + _order(o.final_low, o.final_high, b.final_low, b.final_high, "supported")
+                )
+            elif claim.number == 5:
+                it = metrics["iterative"]
+                if panel.env == "breakout":
+                    parts = [
+                        _order(it.final_low, it.final_high, o.final_low, o.final_high, "supported")
+                        for o in (metrics["one-step"], metrics["base"])
+                    ]
+                    verdicts.append(f"breakout: vs one-step {parts[0]}, vs base {parts[1]}")
+                else:
+                    ei, eil, eih = _early_mean(runs["iterative"])
+                    eo, eol, eoh = _early_mean(runs["one-step"])
+                    lines.append(
+                        f"- {panel.env}: mean return over the first quarter of the steps, "
+                        f"iterative {ei:.1f} [{eil:.1f}, {eih:.1f}] vs one-step "
+                        f"{eo:.1f} [{eol:.1f}, {eoh:.1f}]"
+                    )
+                    o = metrics["one-step"]
+                    dip = "early dip" if eih < eol else "no clear early dip"
+                    match = (
+                        "matches one-step at the end"
+                        if not (it.final_high < o.final_low or it.final_low > o.final_high)
+                        else "differs from one-step at the end"
+                    )
+                    verdicts.append(f"{panel.env}: {dip}, {match}")
+            elif claim.number == 6:
+                sh, it = metrics["shared"], metrics["iterative"]
+                es, esl, esh = _early_mean(runs["shared"])
+                ei, eil, eih = _early_mean(runs["iterative"])
+                lines.append(
+                    f"- {panel.env}: first quarter, shared {es:.1f} [{esl:.1f}, {esh:.1f}] vs "
+                    f"iterative {ei:.1f} [{eil:.1f}, {eih:.1f}]"
+                )
+                slower = "slower at first" if esh < eil else "not clearly slower at first"
+                match = (
+                    "matches iterative at the end"
+                    if not (sh.final_high < it.final_low or sh.final_low > it.final_high)
+                    else "differs from iterative at the end"
+                )
+                fewer = (
+                    "with fewer interactions"
+                    if sh.env_interactions < it.env_interactions
+                    else "without fewer interactions"
+                )
+                verdicts.append(f"{panel.env}: {slower}, {match}, {fewer}")
+    return [
+        *lines,
+        f"- **Verdict: {_caveated('; '.join(verdicts), seeds, prof)}** "
+        f"(profile {prof}, {min(seeds)} seeds per run)",
+    ]
+
+
+CKA_SAME = 0.9  # linear CKA at or above this: "nearly identical"
+
+
+def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
+    lines: list[str] = []
+    verdicts: list[str] = []
+    prof = "paper"
+    for fid in claim.figure.split("+"):
+        fig = experiments.get_figure(fid)
+        fr = analysis.load_figure_runs(results, fig, profile, seeds=[0])
+        gone = _missing(fig, fr)
+        if gone:
+            lines.append(f"- {fid}: " + gone[0].removeprefix("- **Verdict: inconclusive** "))
+            continue
+        prof = fr.profile
+        panel = fig.panels[0]
+        runs = fr.runs[(panel.env, panel.methods[0])]
+        act = analysis.activations(runs.run_dirs[0], runs.spec, seed=0)
+        d = act.dissimilarity
+        lines.append(
+            f"- {panel.env} ({fid}): linear CKA "
+            + ", ".join(f"{k} {v:.3f}" for k, v in act.cka.items())
+            + f"; conv-3 maps of one state: {np.mean(d < 0.1):.0%} of 64 filters with "
+            f"1 - correlation < 0.1 (median {np.median(d):.2f})"
+        )
+        same = act.cka["conv3"] >= CKA_SAME
+        verdicts.append(
+            f"{panel.env}: "
+            + ("supported" if same else "not supported")
+            + f" (conv-3 CKA {act.cka['conv3']:.2f}, threshold {CKA_SAME})"
+        )
+    if not verdicts:
+        return [*lines, "- **Verdict: inconclusive** (no runs for either figure)"]
+    verdict = "; ".join(verdicts)
+    caveats = ["one of the two figures only"] if len(verdicts) < 2 else []
+    if prof != "paper":
+        caveats.append(f"shrunk profile `{prof}`, seed 0 only")
+    if caveats:
+        verdict = f"inconclusive ({'; '.join(caveats)}); the numbers lean: {verdict}"
+    return [*lines, f"- **Verdict: {verdict}** (profile {prof}, seed 0)"]
 
 
 def build_report(results: store.Store, profile: str | None = None) -> str:
@@ -159,17 +338,16 @@ def build_report(results: store.Store, profile: str | None = None) -> str:
             f"Metric: {claim.metric}.",
             "",
         ]
-        if claim.number in (1, 4):
-            try:
-                out += _maze_speed_claim(results, claim, profile)
-            except PracticeError as exc:
-                out += [f"- **Verdict: inconclusive** ({exc})"]
-        else:
-            fig = experiments.get_figure(claim.figure)
-            need = ", ".join(f"{e}/{m}" for e, m in fig.run_keys())
-            out += [
-                f"- **Verdict: inconclusive** (runs missing: {need}; they need the Atari "
-                f"environments or the activation analysis, not in this version)"
-            ]
+        handler = (
+            _maze_speed_claim
+            if claim.number in (1, 4)
+            else _activation_claim
+            if claim.number == 7
+            else _atari_claim
+        )
+        try:
+            out += handler(results, claim, profile)
+        except PracticeError as exc:
+            out += [f"- **Verdict: inconclusive** ({exc})"]
         out.append("")
     return "\n".join(out)

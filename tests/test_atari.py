@@ -128,53 +128,54 @@ def test_practice_target_on_stacks(tmp_path, target):
     assert torch.allclose(got, expected, rtol=1e-5, atol=1e-7)
 
 
-def test_smoke_run_of_every_atari_figure(cli, tmp_path):
-    figs = ["fig5.6", "fig5.7", "fig5.8", "fig5.9", "fig5.11", "fig5.12", "fig5.13"]
+def test_everything_from_smoke_runs(cli, tmp_path):
+    """`run all` (2 seeds, smoke), then `aggregate all`, `plot all` and `report`: every
+    figure and table, the aggregate files, and seven verdicts."""
+    res = str(tmp_path / "r")
     r = cli(
-        "run",
-        *figs,
-        "--seeds",
-        "1",
-        "--profile",
-        "smoke",
-        "--device",
-        "cpu",
-        "--results-dir",
-        str(tmp_path / "r"),
+        "run", "all", "--seeds", "2", "--profile", "smoke", "--device", "cpu", "--results-dir", res
     )
     assert r.exit_code == 0, r.output
     df = pd.read_parquet(tmp_path / "r" / "runs")
-    want = {(e, m) for f in figs for e, m in experiments.get_figure(f).run_keys()}
-    assert set(zip(df["env"], df["method"], strict=True)) == want
-    last = df.sort_values("episode").groupby(["env", "method"]).last()
-    for (env, method), row in last.iterrows():
+    atari = ["fig5.6", "fig5.7", "fig5.8", "fig5.9", "fig5.11", "fig5.12", "fig5.13"]
+    want = {(e, m) for f in atari for e, m in experiments.get_figure(f).run_keys()}
+    assert want <= set(zip(df["env"], df["method"], strict=True))
+    assert set(df["seed"]) == {0, 1}
+    last = df[df["env"].isin(["pong", "breakout", "freeway"])]
+    last = last.sort_values("episode").groupby(["env", "method", "seed"]).last()
+    for (env, method, _seed), row in last.iterrows():
         spec = resolve(env, method, "smoke")
-        if method == "shared":  # practice on the RL replay: no extra interactions
-            assert row["env_interactions"] == row["env_step"]
-        elif method in ("one-step", "iterative"):
+        if method in ("one-step", "iterative"):  # practice collection counts
             assert row["env_interactions"] == row["env_step"] + spec.practice.memory_size
-        else:
+        else:  # base, and shared: practice from the RL replay, no extra interactions
             assert row["env_interactions"] == row["env_step"]
     # whole games: every row's length is RL steps of one game, summing to the steps
-    for _key, d in df.groupby(["env", "method"]):
+    for _key, d in df.groupby(["env", "method", "seed"]):
         d = d.sort_values("episode")
         assert d["env_step"].iloc[-1] == d["length"].sum()
-    r = cli(
-        "plot",
-        *figs,
-        "fig5.2",
-        "fig5.3",
-        "fig5.4",
-        "table5.2",
-        "fig6.2",
-        "--results-dir",
-        str(tmp_path / "r"),
-        "--figures-dir",
-        str(tmp_path / "f"),
-    )
+
+    r = cli("aggregate", "all", "--results-dir", res)
     assert r.exit_code == 0, r.output
-    for f in [*figs, "fig5.2", "fig5.3", "fig5.4", "table5.2", "fig6.2"]:
-        assert (tmp_path / "f" / f"{f}.png").stat().st_size > 5_000
+    curves = [f.id for f in experiments.FIGURES.values() if f.kind in ("reward", "epsilon")]
+    for fid in curves:
+        agg = pd.read_parquet(tmp_path / "r" / "aggregate" / f"{fid}.parquet")
+        # before a seed's first game ends it has no point on the grid yet
+        assert agg["n_seeds"].max() == 2 and agg["n_seeds"].min() >= 0
+        both = agg[agg["n_seeds"] == 2]
+        assert len(both) and (both["ci_low"] <= both["ci_high"] + 1e-9).all()
+
+    figs = tmp_path / "f"
+    r = cli("plot", "all", "--results-dir", res, "--figures-dir", str(figs))
+    assert r.exit_code == 0, r.output
+    for fid in experiments.FIGURES:
+        assert (figs / f"{fid}.png").stat().st_size > 5_000, fid
+    assert (figs / "table5.2.md").exists() and (figs / "fig6.2.md").exists()
+
+    r = cli("report", "--results-dir", res)
+    assert r.exit_code == 0, r.output
+    assert r.output.count("**Verdict:") == 7
+    assert "runs missing" not in r.output
+    assert "conv-3 CKA" in r.output and "fewer interactions" in r.output
 
 
 def test_plateau_early_stopping_rule(tmp_path):
