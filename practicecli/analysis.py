@@ -251,6 +251,23 @@ def filter_dissimilarity(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def filter_correlation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per filter, the Pearson correlation of its activations in two networks over a
+    batch (batch, filters, h, w): filter i of one against filter i of the other, which
+    is meaningful here because the Q network's conv layers were copied from the
+    practice network. Unrelated networks give about 0; a filter dead in both gives 1."""
+    fa = np.moveaxis(a, 1, 0).reshape(a.shape[1], -1)
+    fb = np.moveaxis(b, 1, 0).reshape(b.shape[1], -1)
+    fa = fa - fa.mean(axis=1, keepdims=True)
+    fb = fb - fb.mean(axis=1, keepdims=True)
+    na, nb = np.linalg.norm(fa, axis=1), np.linalg.norm(fb, axis=1)
+    out = np.zeros(a.shape[1])
+    both = (na > 0) & (nb > 0)
+    out[both] = (fa[both] * fb[both]).sum(axis=1) / (na[both] * nb[both])
+    out[(na == 0) & (nb == 0)] = 1.0
+    return out
+
+
 @dataclass(frozen=True)
 class Activations:
     """Conv-3 maps of one state in two networks, and similarity over a batch."""
@@ -260,6 +277,8 @@ class Activations:
     trained_maps: np.ndarray  # (64, h, w): Q network after RL training
     dissimilarity: np.ndarray  # (64,): 1 - correlation per filter
     cka: dict[str, float]  # layer -> linear CKA over the batch
+    cka_random: dict[str, float]  # layer -> CKA of the practice net vs a fresh random one
+    conv3_correlation: np.ndarray  # (64,): per-filter correlation over the batch
     batch: int
 
 
@@ -295,16 +314,34 @@ def activations(run_dir: str, spec: RunSpec, seed: int, batch: int = 256) -> Act
         x = x.permute(0, 3, 1, 2)
     c, h, w = x.shape[1:]
     nets = {}
-    for name, weights in (("practice", first["practice"]), ("trained", final["q"])):
+    torch.manual_seed(seed)
+    for name, weights in (
+        ("practice", first["practice"]),
+        ("trained", final["q"]),
+        ("random", None),  # the baseline: an untrained network, same initialisation law
+    ):
         torso = Torso(c, h, w)
-        torso.load_state_dict(weights)
+        if weights is not None:
+            torso.load_state_dict(weights)
         with torch.no_grad():
             nets[name] = {k: v.numpy() for k, v in torso.features(x).items()}
-    cka = {
-        layer: linear_cka(
-            nets["practice"][layer].reshape(batch, -1), nets["trained"][layer].reshape(batch, -1)
-        )
-        for layer in ("conv1", "conv2", "conv3", "fc")
-    }
+
+    def cka_to(other: str) -> dict[str, float]:
+        return {
+            layer: linear_cka(
+                nets["practice"][layer].reshape(batch, -1), nets[other][layer].reshape(batch, -1)
+            )
+            for layer in ("conv1", "conv2", "conv3", "fc")
+        }
+
     pm, tm = nets["practice"]["conv3"][0], nets["trained"]["conv3"][0]
-    return Activations(states[0], pm, tm, filter_dissimilarity(pm, tm), cka, batch)
+    return Activations(
+        state=states[0],
+        practice_maps=pm,
+        trained_maps=tm,
+        dissimilarity=filter_dissimilarity(pm, tm),
+        cka=cka_to("trained"),
+        cka_random=cka_to("random"),
+        conv3_correlation=filter_correlation(nets["practice"]["conv3"], nets["trained"]["conv3"]),
+        batch=batch,
+    )

@@ -144,8 +144,12 @@ def draw_activations(
         f"1 - corr: median {np.median(d):.2f}",
         f"  {np.mean(d < 0.1):.0%} of filters below 0.1",
         "",
-        f"linear CKA over {act.batch} states:",
-        *[f"  {k}: {v:.3f}" for k, v in act.cka.items()],
+        f"over {act.batch} states of random play:",
+        "conv-3 filter i vs filter i, corr.:",
+        f"  median {np.median(act.conv3_correlation):.2f};"
+        f" {np.mean(act.conv3_correlation >= 0.9):.0%} >= 0.9",
+        "linear CKA (vs an untrained net):",
+        *[f"  {k}: {v:.3f} ({act.cka_random[k]:.3f})" for k, v in act.cka.items()],
     ]
     axes[3].axis("off")
     axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=8)
@@ -154,9 +158,13 @@ def draw_activations(
     md = [
         f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, seed 0)",
         "",
-        "| layer | linear CKA (practice after initial practice vs Q after RL) |",
-        "| --- | --- |",
-        *[f"| {k} | {v:.4f} |" for k, v in act.cka.items()],
+        "| layer | linear CKA, practice vs Q after RL | baseline: practice vs untrained |",
+        "| --- | --- | --- |",
+        *[f"| {k} | {v:.4f} | {act.cka_random[k]:.4f} |" for k, v in act.cka.items()],
+        "",
+        f"conv-3 over {act.batch} states, filter i against filter i: correlation median "
+        f"{np.median(act.conv3_correlation):.3f}, "
+        f"{int(np.sum(act.conv3_correlation >= 0.9))} of 64 filters at 0.9 or more.",
         "",
         f"conv-3, one state: 1 - correlation per filter, median {np.median(d):.3f}; "
         f"framed red: filters {', '.join(str(int(i)) for i in framed)}",

@@ -273,7 +273,8 @@ def _atari_claim(results: store.Store, claim: Claim, profile: str | None) -> lis
     ]
 
 
-CKA_SAME = 0.9  # linear CKA at or above this: "nearly identical"
+SAME_CORR = 0.9  # a conv-3 filter whose activations correlate this much: "identical"
+MOSTLY = 0.75  # "mostly identical, except a few filters": this share of the 64 or more
 
 
 def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
@@ -291,18 +292,21 @@ def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -
         panel = fig.panels[0]
         runs = fr.runs[(panel.env, panel.methods[0])]
         act = analysis.activations(runs.run_dirs[0], runs.spec, seed=0)
-        d = act.dissimilarity
+        corr = act.conv3_correlation
+        share = float(np.mean(corr >= SAME_CORR))
         lines.append(
-            f"- {panel.env} ({fid}): linear CKA "
-            + ", ".join(f"{k} {v:.3f}" for k, v in act.cka.items())
-            + f"; conv-3 maps of one state: {np.mean(d < 0.1):.0%} of 64 filters with "
-            f"1 - correlation < 0.1 (median {np.median(d):.2f})"
+            f"- {panel.env} ({fid}): conv-3 filter i vs filter i over {act.batch} states: "
+            f"correlation median {np.median(corr):.2f}, {share:.0%} of 64 filters >= "
+            f"{SAME_CORR}; linear CKA "
+            + ", ".join(
+                f"{k} {v:.3f} (untrained baseline {act.cka_random[k]:.3f})"
+                for k, v in act.cka.items()
+            )
         )
-        same = act.cka["conv3"] >= CKA_SAME
         verdicts.append(
             f"{panel.env}: "
-            + ("supported" if same else "not supported")
-            + f" (conv-3 CKA {act.cka['conv3']:.2f}, threshold {CKA_SAME})"
+            + ("supported" if share >= MOSTLY else "not supported")
+            + f" ({share:.0%} of conv-3 filters correlate >= {SAME_CORR}; needs {MOSTLY:.0%})"
         )
     if not verdicts:
         return [*lines, "- **Verdict: inconclusive** (no runs for either figure)"]

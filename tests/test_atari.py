@@ -175,7 +175,7 @@ def test_everything_from_smoke_runs(cli, tmp_path):
     assert r.exit_code == 0, r.output
     assert r.output.count("**Verdict:") == 7
     assert "runs missing" not in r.output
-    assert "conv-3 CKA" in r.output and "fewer interactions" in r.output
+    assert "conv-3 filter i vs filter i" in r.output and "fewer interactions" in r.output
 
 
 def test_plateau_early_stopping_rule(tmp_path):
