@@ -179,6 +179,8 @@ def _early_mean(runs: analysis.MethodRuns, fraction: float = 0.25) -> tuple[floa
         early = d[d["env_step"] <= fraction * end]["return"]
         per_seed.append(float(early.mean()) if len(early) else float("nan"))
     arr = np.array(per_seed)
+    if np.isnan(arr).all():  # no game ended in the first quarter (smoke runs)
+        return float("nan"), float("nan"), float("nan")
     lo, hi = stats.bootstrap_ci(arr)
     return float(np.nanmean(arr)), lo, hi
 
