@@ -41,9 +41,9 @@ def machine() -> dict[str, Any]:
 def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: float = 3.0) -> dict:
     """Fill a replay with ``capacity`` real preprocessed transitions (random actions),
     then time minibatch sampling. Resident memory is measured around the fill."""
-    from practicecli.config import resolve
+    from practicecli.config import ATARI_ENVS, resolve
     from practicecli.engine import game_over, make_env
-    from practicecli.replay import ATARI_HEADROOM, ReplayMemory
+    from practicecli.replay import ReplayMemory
 
     spec = resolve(env_id, "base", "paper")
     env = make_env(spec)
@@ -52,10 +52,7 @@ def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: floa
     n_actions = int(env.action_space.n)  # type: ignore[attr-defined]
     shape = tuple(env.observation_space.shape or ())
     rss0 = _rss_bytes()
-    if len(shape) == 3 and shape[0] <= 4:  # Atari frame stacks
-        mem = ReplayMemory(capacity, shape[1:], stack=shape[0], headroom=ATARI_HEADROOM)
-    else:
-        mem = ReplayMemory(capacity, shape)
+    mem = ReplayMemory.for_observations(capacity, shape, env_id in ATARI_ENVS)
     t0 = time.perf_counter()
     env_time = 0.0
     games = 0

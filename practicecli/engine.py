@@ -42,7 +42,7 @@ from practicecli.methods import (
     needs_practice_network,
 )
 from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer_layers
-from practicecli.replay import ATARI_HEADROOM, Batch, ReplayMemory
+from practicecli.replay import Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
 
 CHECKPOINT = "_checkpoint.pt"
@@ -232,10 +232,7 @@ class Engine:
         return contextlib.nullcontext()
 
     def _memory(self, capacity: int) -> ReplayMemory:
-        if self.channels_first:  # frame stacks: each frame stored once
-            k, h, w = self.obs_shape
-            return ReplayMemory(capacity, (h, w), stack=k, headroom=ATARI_HEADROOM)
-        return ReplayMemory(capacity, self.obs_shape)
+        return ReplayMemory.for_observations(capacity, self.obs_shape, self.channels_first)
 
     def _to_device(self, a: np.ndarray) -> torch.Tensor:
         t = torch.from_numpy(a)

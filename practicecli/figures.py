@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from matplotlib.figure import Figure as MplFigure
 from practicecli import analysis, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
 from practicecli.errors import PracticeError, RunFailure
-from practicecli.experiments import THRESHOLDS, Figure
+from practicecli.experiments import THRESHOLDS, Figure, Panel
 
 
 @dataclass
@@ -57,6 +58,31 @@ def draw_maze_layout(fig_def: Figure, figures_dir: Path, overrides: dict[str, st
     return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
 
 
+Curves = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _panel_curves(
+    fr: analysis.FigureRuns,
+    panel: Panel,
+    matrix_of: Callable[[analysis.MethodRuns], tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, Curves, dict[str, int]]:
+    """Mean and 95% band over seeds of every method of a panel, on its common grid."""
+    curves: Curves = {}
+    n_seeds: dict[str, int] = {}
+    grid = np.array([])
+    for method in panel.methods:
+        runs = fr.runs[(panel.env, method)]
+        grid, matrix = matrix_of(runs)
+        mean, low, high, _count = stats.curve_band(matrix)
+        curves[method] = (mean, low, high)
+        n_seeds[method] = len(runs.seeds)
+    return grid, curves, n_seeds
+
+
+def _used(panel: Panel, n_seeds: dict[str, int]) -> dict[str, int]:
+    return {f"{panel.env}/{m}": n for m, n in n_seeds.items()}
+
+
 def draw_atari_frame(fig_def: Figure, figures_dir: Path) -> Drawn:
     """A raw RGB frame of the game, as the emulator draws it (before preprocessing)."""
     from practicecli.envs.atari import GAMES, raw_frame
@@ -80,14 +106,8 @@ def draw_epsilon(
     analysis.require_complete(fr)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     panel = fig_def.panels[0]
-    curves, n_seeds, used = {}, {}, {}
-    grid = np.array([])
-    for method in panel.methods:
-        runs = fr.runs[(panel.env, method)]
-        grid, matrix = analysis.epsilon_curves(runs)
-        mean, low, high, _count = stats.curve_band(matrix)
-        curves[method] = (mean, low, high)
-        n_seeds[method] = used[f"{panel.env}/{method}"] = len(runs.seeds)
+    grid, curves, n_seeds = _panel_curves(fr, panel, analysis.epsilon_curves)
+    used = _used(panel, n_seeds)
     plots.plot_curves(
         ax,
         grid,
@@ -186,18 +206,12 @@ def draw_reward(
     analysis.require_complete(fr)
     n = len(fig_def.panels)
     fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 4.4), squeeze=False)
-    used = {}
+    used: dict[str, int] = {}
     for ax, panel in zip(axes[0], fig_def.panels, strict=True):
-        curves = {}
-        n_seeds = {}
-        grid = np.array([])
-        for method in panel.methods:
-            runs = fr.runs[(panel.env, method)]
-            grid, matrix, _unit = analysis.seed_curves(runs)
-            mean, low, high, _count = stats.curve_band(matrix)
-            curves[method] = (mean, low, high)
-            n_seeds[method] = len(runs.seeds)
-            used[f"{panel.env}/{method}"] = len(runs.seeds)
+        grid, curves, n_seeds = _panel_curves(
+            fr, panel, lambda runs: analysis.seed_curves(runs)[:2]
+        )
+        used |= _used(panel, n_seeds)
         maze = panel.env in MAZE_ENVS
         title = f"{panel.label} {panel.env}".strip()
         plots.plot_curves(

@@ -79,6 +79,17 @@ class ReplayMemory:
         self._pending = False  # the newest slot waits for its next observation
         self._pos = 0  # offset in the stream of the next frame written
 
+    @classmethod
+    def for_observations(
+        cls, capacity: int, obs_shape: tuple[int, ...], frame_stack: bool
+    ) -> ReplayMemory:
+        """The memory for an environment's observations: (k, H, W) frame stacks store
+        each frame once (Atari); anything else is stored whole, one per slot (maze)."""
+        if frame_stack:
+            k, *frame = obs_shape
+            return cls(capacity, tuple(frame), stack=k, headroom=ATARI_HEADROOM)
+        return cls(capacity, obs_shape)
+
     def __len__(self) -> int:
         return self.transitions
 
@@ -167,11 +178,17 @@ class ReplayMemory:
             raise ValueError("cannot sample from an empty replay memory")
         out = np.empty(batch_size, dtype=np.int64)
         filled = 0
-        while filled < batch_size:
+        for _ in range(10_000):
+            if filled == batch_size:
+                break
             offsets = rng.integers(0, self.live, size=batch_size - filled)
             good = offsets[self._valid(offsets)]
             out[filled : filled + len(good)] = good
             filled += len(good)
+        else:  # every live slot lost its stack: a memory smaller than its frame stack
+            raise ValueError(
+                f"no complete transition to sample (capacity {self.capacity}, stack {self.stack})"
+            )
         return (self.front + out) % self.slots
 
     def _stacks(self, idx: np.ndarray, pos: np.ndarray) -> np.ndarray:

@@ -177,3 +177,11 @@ def test_stack_state_dict_roundtrip_after_wraparound():
     assert np.array_equal(
         mem.sample(30, np.random.default_rng(1)).obs, other.sample(30, np.random.default_rng(1)).obs
     )
+
+
+def test_memory_smaller_than_its_stack_refuses_to_sample_instead_of_hanging():
+    mem = ReplayMemory(2, (3, 3), stack=4)
+    stream_play(mem, [(1, 10, False)])
+    assert len(mem) == 2  # held, but each one's stack reaches into evicted frames
+    with pytest.raises(ValueError, match="no complete transition"):
+        mem.sample(4, np.random.default_rng(0))
