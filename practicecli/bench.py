@@ -198,6 +198,9 @@ class _StepClock:
     def episode_done(self, row: dict[str, Any]) -> None:
         pass
 
+    def note(self, message: str) -> None:
+        pass
+
 
 def bench_throughput(
     env_id: str, steps: int, device: torch.device, precision: str, replay: int = 100_000

@@ -6,6 +6,7 @@ in exactly one place, ``_handle``.
 
 from __future__ import annotations
 
+import collections
 import functools
 import json
 import sys
@@ -27,7 +28,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from practicecli import analysis, experiments, figures, store
+from practicecli import analysis, experiments, figures, interrupts, store
 from practicecli.config import (
     METHODS,
     PRECISIONS,
@@ -37,7 +38,7 @@ from practicecli.config import (
     format_value,
     parse_overrides,
 )
-from practicecli.errors import PracticeError, UsageError
+from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error
 
 app = typer.Typer(
     name="practice",
@@ -60,8 +61,12 @@ def _handle(func: F) -> F:
         try:
             return func(*args, **kwargs)
         except PracticeError as exc:
-            err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+            prefix = "" if isinstance(exc, Interrupted) else "error: "
+            err.print(f"{prefix}{exc}", markup=False, highlight=False, soft_wrap=True)
             raise typer.Exit(exc.exit_code) from None
+        except OSError as exc:  # a write outside any run (figures, tables, the store)
+            err.print(f"error: {disk_error(exc, Path('.'))}", markup=False, soft_wrap=True)
+            raise typer.Exit(1) from None
         except KeyboardInterrupt:
             err.print("interrupted; rerun the same command to continue", markup=False)
             raise typer.Exit(130) from None
@@ -83,9 +88,13 @@ def _profile(profile: str) -> str:
     return profile
 
 
-def _seeds(n: int) -> list[int]:
+def _seeds(text: str) -> list[int]:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
     if n < 1:
-        raise UsageError(f"--seeds {n}: must be a positive number of seeds (seeds 0..N-1)")
+        raise UsageError(f"--seeds {text}: must be a positive whole number N (runs seeds 0..N-1)")
     return list(range(n))
 
 
@@ -225,6 +234,9 @@ class RichReporter:
                 description=f"{self.label} ep {row['episode']} return {row['return']:.0f}",
             )
 
+    def note(self, message: str) -> None:
+        self.progress.console.print(message, markup=False, highlight=False, soft_wrap=True)
+
     def close(self) -> None:
         if self.task is not None:
             self.progress.remove_task(self.task)
@@ -232,15 +244,34 @@ class RichReporter:
 
 
 def plan_runs(
-    targets: list[str], profile: str, overrides: dict[str, str], seeds: list[int]
+    targets: list[str],
+    profile: str,
+    overrides: dict[str, str],
+    seeds: list[int],
+    methods: list[str] | None = None,
+    envs: list[str] | None = None,
 ) -> list[tuple[RunSpec, int]]:
+    """The runs TARGETS need, optionally only some methods or environments."""
     figs = experiments.expand_targets(targets)
+    keys = [k for fig in figs if experiments.needs_runs(fig) for k in fig.run_keys()]
+    for flag, wanted, have in (
+        ("--method", methods, sorted({m for _, m in keys})),
+        ("--env", envs, sorted({e for e, _ in keys})),
+    ):
+        for w in wanted or []:
+            if w not in have:
+                raise UsageError(
+                    f"{flag} {w}: not among the runs of {' '.join(targets)} "
+                    f"(valid: {', '.join(have) or 'none'})"
+                )
     plan: list[tuple[RunSpec, int]] = []
     seen = set()
     for fig in figs:
         if not experiments.needs_runs(fig):
             continue
         for spec in fig.specs(profile, overrides):
+            if (methods and spec.method not in methods) or (envs and spec.env.id not in envs):
+                continue
             for seed in seeds:
                 key = (spec.config_hash, seed)
                 if key not in seen:
@@ -253,15 +284,27 @@ def plan_runs(
 @_handle
 def run(
     targets: Annotated[list[str], typer.Argument(help="Figure ids, or all.")],
-    seeds: Annotated[int, typer.Option("--seeds", help="Run seeds 0..N-1.")] = 1,
+    seeds: Annotated[str, typer.Option("--seeds", help="Run seeds 0..N-1.")] = "1",
     profile: Profile = "paper",
     results_dir: ResultsDir = Path("results"),
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
     set_: SetOpt = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
+    method: Annotated[
+        list[str] | None, typer.Option("--method", help="Only these methods (repeatable).")
+    ] = None,
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Only these environments (repeatable).")
+    ] = None,
+    wait: Annotated[
+        bool, typer.Option("--wait", help="Wait for runs another process holds (else skip).")
+    ] = False,
 ) -> None:
-    """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed."""
+    """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed.
+
+    Ctrl-C or SIGTERM checkpoints and exits (130 / 143); rerun the same command to resume.
+    """
     from practicecli.engine import resolve_device, run_one
 
     profile = _profile(profile)
@@ -273,7 +316,8 @@ def run(
     overrides = parse_overrides(set_ or [])
     if precision != "fp32":
         overrides = {"precision": precision, **overrides}
-    plan = plan_runs(targets, profile, overrides, seed_list)
+    plan = plan_runs(targets, profile, overrides, seed_list, method, env)
+    _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
     if dry_run:
         _print_plan(plan, results)
@@ -281,24 +325,41 @@ def run(
     dev = resolve_device(device)
     results.ensure_writable()
     summary = []
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=err,
-        transient=False,
-    ) as progress:
+    with (
+        interrupts.deferred(),
+        Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err,
+            transient=False,
+        ) as progress,
+    ):
         overall = progress.add_task(f"runs ({profile})", total=len(plan))
         for spec, seed in plan:
             label = f"{spec.env.id}/{spec.method} seed {seed}"
             reporter = RichReporter(progress, overall, label)
             t0 = time.monotonic()
-            result = run_one(spec, seed, results, dev, reporter)
-            reporter.close()
+            try:
+                result = run_one(spec, seed, results, dev, reporter, wait=wait)
+            finally:
+                reporter.close()
+            if result.status == "locked":
+                reporter.note(
+                    f"skipped {label}: another process runs it ({result.holder}); "
+                    "`practice status` shows it, `--wait` waits for it"
+                )
             progress.advance(overall)
             summary.append((spec, seed, result, time.monotonic() - t0))
+            signum = interrupts.pending()
+            if signum is not None and len(summary) < len(plan):
+                raise Interrupted(
+                    signum,
+                    f"interrupted by {interrupts.name(signum)} between runs; "
+                    "rerun the same command to go on",
+                )
     table = Table(title=f"Runs in {results_dir} (profile {profile}, device {dev})")
     table.add_column("run", no_wrap=True)
     for col in ("status", "episodes", "RL steps", "interactions", "return, last 10%", "wall"):
@@ -314,6 +375,16 @@ def run(
             _fmt_duration(r.wall_s if r.status == "skipped" else spent),
         )
     out.print(table)
+
+
+def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
+    from practicecli.config import MAZE_ENVS
+    from practicecli.envs.maze import choose_layout
+
+    for spec in {s.config_hash: s for s, _ in plan}.values():
+        e = spec.env
+        if e.id in MAZE_ENVS and (e.map_file is not None or e.layout_seed is not None):
+            choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
 
 
 def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store) -> None:
@@ -368,9 +439,11 @@ def plot(
         prof = f" (profile {drawn.profile})" if drawn.profile else ""
         out.print(f"{fig.id}{prof}: {files}", markup=False)
     if failed:
-        err.print(
-            f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}", markup=False
-        )
+        if len(figs) > 1:
+            err.print(
+                f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}",
+                markup=False,
+            )
         raise typer.Exit(1)
 
 
@@ -526,6 +599,35 @@ def compare(
             for row in body:
                 table.add_row(*row)
             out.print(table)
+
+
+@app.command()
+@_handle
+def status(results_dir: ResultsDir = Path("results")) -> None:
+    """Every run in the store: done, running (with its lock holder), interrupted, failed."""
+    results = store.Store(results_dir)
+    if results.root.exists() and not results.root.is_dir():
+        raise UsageError(f"--results-dir {results_dir}: is a file, not a directory")
+    results.check_schema()
+    states = results.run_states()
+    if not states:
+        out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
+        return
+    table = Table(title=f"Runs in {results_dir}")
+    for col in ("run", "state", "episodes", "checkpoint", "updated", "detail"):
+        table.add_column(col, overflow="fold")
+    for r in states:
+        table.add_row(
+            r["run"],
+            r["state"],
+            "-" if r["episodes"] is None else str(r["episodes"]),
+            r.get("checkpoint", "-"),
+            r["updated"] or "-",
+            r["detail"],
+        )
+    out.print(table)
+    counts = collections.Counter(r["state"] for r in states)
+    out.print(", ".join(f"{n} {k}" for k, n in counts.items()))
 
 
 @app.command()

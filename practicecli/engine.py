@@ -5,11 +5,14 @@ optimizers, the RNGs and the counters; each phase kind is one small method here:
 ``_collect``, ``_practice``, ``_transfer``, ``_freeze`` and ``_train``. No method has a
 loop of its own, so the comparison between methods stays controlled.
 
-Resume: the engine checkpoints at phase ends and, by wall time, at RL episode
-boundaries and between practice steps. A checkpoint holds the networks, optimizers,
-memories, every RNG, the counters, the rows so far and the position in the
-schedule; episode rows are always written from the checkpointed list, so rows
-after the last checkpoint are rolled back, never duplicated.
+Resume: the engine checkpoints at the end of collection and of the first practice,
+and by wall time at any step (``checkpoint_interval_s``). A checkpoint holds the
+networks, optimizers, memories, every RNG, the counters, the rows so far, the
+position in the schedule and the environment's own state (so it may fall in
+mid-episode, see ``envs/state.py``); episode rows are always written from the
+checkpointed list, so rows after the last checkpoint are rolled back on resume,
+never duplicated. SIGINT and SIGTERM checkpoint at the next step and stop
+(``interrupts.py``); a run in progress holds a lock (``store.RunLock``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import random
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
@@ -27,9 +32,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from practicecli import losses, store
+from practicecli import faults, interrupts, losses, store
 from practicecli.config import ATARI_ENVS, MAZE_ENVS, RunSpec, to_dict
-from practicecli.errors import RunFailure, UsageError
+from practicecli.envs.state import env_state, restore_env_state
+from practicecli.errors import Interrupted, RunFailure, UsageError, disk_error
 from practicecli.methods import (
     Collect,
     Freeze,
@@ -39,6 +45,7 @@ from practicecli.methods import (
     Transfer,
     build_schedule,
     describe,
+    describe_position,
     needs_practice_network,
 )
 from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer_layers
@@ -58,6 +65,8 @@ class Reporter(Protocol):
 
     def episode_done(self, row: dict[str, Any]) -> None: ...
 
+    def note(self, message: str) -> None: ...
+
 
 class NullReporter:
     def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
@@ -68,6 +77,9 @@ class NullReporter:
 
     def episode_done(self, row: dict[str, Any]) -> None:
         pass
+
+    def note(self, message: str) -> None:
+        print(message, file=sys.stderr)
 
 
 def resolve_device(device: str) -> torch.device:
@@ -122,12 +134,13 @@ class Counters:
 @dataclass
 class RunResult:
     run_dir: Path
-    status: str  # "done", "skipped" (already done)
+    status: str  # "done", "skipped" (already done), "locked" (another process runs it)
     episodes: int
     env_steps: int
     env_interactions: int
     wall_s: float
     final_return: float | None
+    holder: str | None = None  # status "locked": who runs it
 
 
 class Engine:
@@ -217,6 +230,8 @@ class Engine:
         self._ep_length = 0
         self._env_seeded = False
         self._last_ckpt = time.monotonic()
+        self._ckpt_position: tuple[int, ...] | None = None
+        self._checkpoints_written = 0  # in this process (for fault injection)
         self.last_checkpoint: dict[str, float] = {}  # size and seconds of the latest one
         self._session_start = time.monotonic()
         self._wall_at_start = 0.0
@@ -252,8 +267,7 @@ class Engine:
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
         self._maybe_resume()
-        if self.counters.phase == 0 and self.counters.phase_progress == 0 and not self.rows:
-            self._write_manifest("running")
+        self._write_manifest("running")
         n = len(self.schedule)
         while self.counters.phase < n and self.counters.stopped_early_at < 0:
             i = self.counters.phase
@@ -269,8 +283,7 @@ class Engine:
                 self._snapshot("after_initial_practice")
             if isinstance(phase, Collect) or i == self._first_practice:
                 self._checkpoint()  # the costly phases to redo
-            elif isinstance(phase, (Practice, Train)):
-                self._maybe_checkpoint()
+            self._safe_point()
         self._snapshot("final")
         self._finish()
         last = [r["return"] for r in self.rows[-max(1, len(self.rows) // 10) :]]
@@ -308,16 +321,21 @@ class Engine:
     def _collect(self, phase: Collect) -> None:
         """Random actions; (s, a, s') into the practice memory; counts as interactions."""
         assert self.practice_memory is not None
-        env, mem = self.env, self.practice_memory
-        obs = self._reset_env()
-        for _ in range(phase.transitions):
+        env, mem, c = self.env, self.practice_memory, self.counters
+        if self._obs is None:
+            self._obs = self._reset_env()
+        while c.phase_progress < phase.transitions:
             action = int(self.act_rng.integers(self.num_actions))
             nxt, _, term, trunc, info = env.step(action)
             over = game_over(term, trunc, info)
-            mem.add(obs, action, 0.0, nxt, bool(term), bool(trunc), over)
-            self.counters.env_interactions += 1
-            obs = self._reset_env() if over else nxt
+            mem.add(self._obs, action, 0.0, nxt, bool(term), bool(trunc), over)
+            c.env_interactions += 1
+            c.phase_progress += 1
+            self._obs = self._reset_env() if over else np.asarray(nxt)
             self.reporter.advance()
+            force = faults.hit("collect", c.env_interactions)
+            if c.phase_progress < phase.transitions:
+                self._safe_point(force)
         self._obs = None  # RL training starts from a fresh episode
 
     def _practice(self, phase: Practice) -> None:
@@ -340,8 +358,9 @@ class Engine:
             c.phase_progress += 1
             self._log_loss("practice", loss, c.practice_updates, np.nan)
             self.reporter.advance()
-            if c.phase_progress % 25 == 0 and c.phase_progress < phase.grad_steps:
-                self._maybe_checkpoint()
+            force = faults.hit("practice", c.practice_updates)
+            if c.phase_progress < phase.grad_steps:
+                self._safe_point(force)
 
     def practice_loss(self, batch: Batch) -> torch.Tensor:
         """The practice loss of one minibatch, through the full or the sliced head."""
@@ -407,10 +426,11 @@ class Engine:
                 if self._should_stop_early():
                     c.stopped_early_at = c.env_step
                     return
-                if c.phase_progress < phase.amount:
-                    self._maybe_checkpoint()
             else:
-                self._obs = nxt
+                self._obs = np.asarray(nxt)
+            force = faults.hit("train", c.env_step)
+            if c.phase_progress < phase.amount:
+                self._safe_point(force)
 
     def _should_stop_early(self) -> bool:
         """The plateau rule: no new best 100-episode mean for ``patience`` RL steps."""
@@ -555,8 +575,15 @@ class Engine:
     def _needs_practice_later(self) -> bool:
         return any(isinstance(p, Practice) for p in self.schedule[self.counters.phase :])
 
+    def _practice_net_used_later(self) -> bool:
+        """A practice phase, or a transfer out of the practice network, is still to come."""
+        return any(
+            isinstance(p, Practice) or (isinstance(p, Transfer) and p.source == "practice")
+            for p in self.schedule[self.counters.phase :]
+        )
+
     def state_dict(self) -> dict[str, Any]:
-        keep_practice = self._needs_practice_later() or self.counters.phase == 0
+        keep_practice = self._practice_net_used_later()
         state: dict[str, Any] = {
             "run_id": self.run_dir.name,
             "config_hash": self.spec.config_hash,
@@ -573,9 +600,16 @@ class Engine:
                 "replay": self.replay_rng.bit_generator.state,
                 "practice": self.practice_rng.bit_generator.state,
                 "torch": torch.get_rng_state(),
+                "python": random.getstate(),  # unused by the engine; kept for extensions
                 "env": self.env.unwrapped.np_random.bit_generator.state,
                 "env_seeded": self._env_seeded,
             },
+            # The environment's own state (agent, frame stack, emulator) and the
+            # episode in progress: a checkpoint may fall in mid-episode.
+            "env_state": env_state(self.env) if self._env_seeded else None,
+            "episode": None
+            if self._obs is None
+            else {"obs": self._obs.copy(), "return": self._ep_return, "length": self._ep_length},
         }
         if self.target_net is not self.q_net:
             state["target_net"] = self.target_net.state_dict()
@@ -612,16 +646,54 @@ class Engine:
         self.replay_rng.bit_generator.state = rng["replay"]
         self.practice_rng.bit_generator.state = rng["practice"]
         torch.set_rng_state(rng["torch"])
+        if "python" in rng:
+            random.setstate(rng["python"])
         self.env.unwrapped.np_random.bit_generator.state = rng["env"]
         self._env_seeded = bool(rng["env_seeded"])
+        if state.get("env_state") is not None:
+            restore_env_state(self.env, state["env_state"])
+        episode = state.get("episode")
+        if episode is not None:
+            self._obs = np.asarray(episode["obs"]).copy()
+            self._ep_return, self._ep_length = float(episode["return"]), int(episode["length"])
         self._wall_at_start = self.counters.wall_s
+
+    def _position(self) -> tuple[int, ...]:
+        c = self.counters
+        return (c.phase, c.phase_progress, c.env_interactions, c.practice_updates, c.episode)
+
+    def where(self) -> str:
+        """The position in the schedule, in words (for messages and ``status``)."""
+        return describe_position(self.schedule, self.counters.phase, self.counters.phase_progress)
+
+    def _check_finite(self) -> None:
+        """Never checkpoint a diverged run: the last good checkpoint stays the last one."""
+        for kind, total in self._loss_sum.items():
+            if self._loss_n[kind] and not bool(torch.isfinite(total)):
+                raise RunFailure(
+                    f"run {self.run_dir.name}: the {kind} loss became {float(total.item())} "
+                    f"before {self.where()}; stopped (the last good checkpoint is kept)"
+                )
+        nets = {"Q": self.q_net, "practice": self.practice_net}
+        for label, net in nets.items():
+            if net is not None and not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+                raise RunFailure(
+                    f"run {self.run_dir.name}: the {label} network's weights are not finite "
+                    f"at {self.where()}; stopped (the last good checkpoint is kept)"
+                )
 
     def _checkpoint(self) -> None:
         """Write the checkpoint atomically with a checksum; keep the previous one.
 
-        Streamed to disk (memories as tensor views, never copied in memory), so an
-        Atari checkpoint of a 7 GB replay needs no second 7 GB.
+        Order: the current checkpoint becomes the previous one; the new one is
+        streamed to a temporary file (memories as tensor views, never copied in
+        memory, so an Atari checkpoint of a 7 GB replay needs no second 7 GB),
+        fsynced, its sha256 written, and only then renamed into place. A kill at any
+        moment leaves at least one complete, verifiable checkpoint.
         """
+        if self._position() == self._ckpt_position:
+            return  # nothing new since the last one (a signal right after a phase end)
+        self._check_finite()
         t0 = time.monotonic()
         self.counters.wall_s = self._wall()
         path = self.run_dir / CHECKPOINT
@@ -630,9 +702,11 @@ class Engine:
             os.replace(path, self.run_dir / CHECKPOINT_PREV)
             if digest.exists():
                 os.replace(digest, self.run_dir / f"{CHECKPOINT_PREV}.sha256")
-        with store.atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            torch.save(self.state_dict(), fh)
-        store.write_text(digest, store.file_checksum(path) + "\n")
+        self._checkpoints_written += 1
+        with store.atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                torch.save(self.state_dict(), faults.checkpoint_file(fh, self._checkpoints_written))
+            store.write_text(digest, store.file_checksum(tmp) + "\n")
         self.last_checkpoint = {
             "bytes": path.stat().st_size,
             "seconds": round(time.monotonic() - t0, 3),
@@ -640,31 +714,54 @@ class Engine:
         self._write_rows()
         self._write_manifest("running")
         self._last_ckpt = time.monotonic()
+        self._ckpt_position = self._position()
 
-    def _maybe_checkpoint(self) -> None:
-        if time.monotonic() - self._last_ckpt >= self.spec.checkpoint_interval_s:
+    def _safe_point(self, force: bool = False) -> None:
+        """Between two steps: stop on a signal, or checkpoint when the interval is up."""
+        signum = interrupts.pending()
+        if signum is not None:
+            self._checkpoint()
+            self._write_manifest("interrupted", f"{interrupts.name(signum)} at {self.where()}")
+            raise Interrupted(
+                signum,
+                f"interrupted by {interrupts.name(signum)}: {self.run_dir.name} checkpointed at "
+                f"{self.where()}; rerun the same command to resume",
+            )
+        if force or time.monotonic() - self._last_ckpt >= self.spec.checkpoint_interval_s:
             self._checkpoint()
 
     def _load_checkpoint_file(self, path: Path) -> dict[str, Any] | None:
+        """A verified checkpoint, or None with a note saying why it was not used."""
         if not path.exists():
             return None
         digest_file = path.with_name(path.name + ".sha256")
-        if digest_file.exists() and digest_file.read_text().strip() != store.file_checksum(path):
-            return None
-        try:  # memory-mapped: the memories are copied into place, not loaded twice
-            state: dict[str, Any] = torch.load(path, weights_only=False, mmap=True)
-        except Exception:  # a truncated or corrupt file: fall back
-            return None
-        if state.get("config_hash") != self.spec.config_hash:
-            return None
-        return state
+        why = None
+        if not digest_file.exists():
+            why = "it has no checksum file"
+        elif digest_file.read_text().strip() != store.file_checksum(path):
+            why = "its checksum does not match (corrupt or truncated)"
+        if why is None:
+            try:  # memory-mapped: the memories are copied into place, not loaded twice
+                state: dict[str, Any] = torch.load(path, weights_only=False, mmap=True)
+            except Exception as exc:  # unreadable despite the checksum
+                why = f"it cannot be read ({type(exc).__name__})"
+            else:
+                if state.get("config_hash") == self.spec.config_hash:
+                    return state
+                why = "it belongs to another configuration"
+        self.reporter.note(f"warning: {path} not used: {why}")
+        return None
 
     def _maybe_resume(self) -> None:
         for name in (CHECKPOINT, CHECKPOINT_PREV):
             state = self._load_checkpoint_file(self.run_dir / name)
             if state is not None:
                 self.load_state_dict(state)
+                self._ckpt_position = self._position()
+                self.reporter.note(f"resuming {self.run_dir.name} from {name} at {self.where()}")
                 return
+        if self.rows or (self.run_dir / "episodes.parquet").exists():
+            self.reporter.note(f"warning: {self.run_dir.name}: no usable checkpoint; starting over")
 
     def _finish(self) -> None:
         self.counters.wall_s = self._wall()
@@ -699,32 +796,62 @@ def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:
     return bool(info.get("game_over", terminated))
 
 
+def _skip_if_done(results: store.Store, run_dir: Path) -> RunResult | None:
+    manifest = results.read_manifest(run_dir)
+    if manifest is None or manifest.get("status") != "done":
+        return None
+    return RunResult(
+        run_dir=run_dir,
+        status="skipped",
+        episodes=manifest["counters"]["episode"],
+        env_steps=manifest["counters"]["env_step"],
+        env_interactions=manifest["counters"]["env_interactions"],
+        wall_s=float(manifest.get("wall_s", 0.0)),
+        final_return=None,
+    )
+
+
 def run_one(
     spec: RunSpec,
     seed: int,
     results: store.Store,
     device: torch.device,
     reporter: Reporter | None = None,
+    wait: bool = False,
 ) -> RunResult:
-    """Run (or skip, or resume) one run in the store."""
+    """Run (or skip, or resume) one run in the store, holding its lock.
+
+    A run another process holds is skipped (status ``locked``) or, with ``wait``,
+    waited for; a finished run is skipped.
+    """
     run_dir = results.run_dir(spec, seed)
-    manifest = results.read_manifest(run_dir)
-    if manifest is not None and manifest.get("status") == "done":
-        return RunResult(
-            run_dir=run_dir,
-            status="skipped",
-            episodes=manifest["counters"]["episode"],
-            env_steps=manifest["counters"]["env_step"],
-            env_interactions=manifest["counters"]["env_interactions"],
-            wall_s=float(manifest.get("wall_s", 0.0)),
-            final_return=None,
-        )
-    engine = Engine(spec, seed, run_dir, device, reporter)
+    done = _skip_if_done(results, run_dir)
+    if done is not None:
+        return done
+    lock = store.RunLock(run_dir)
+    if not lock.acquire():
+        holder = store.describe_holder(lock.holder() or {})
+        if not wait:
+            return RunResult(run_dir, "locked", 0, 0, 0, 0.0, None, holder=holder)
+        (reporter or NullReporter()).note(f"{run_dir.name} is being run by {holder}; waiting")
+        lock.acquire(wait=True)
     try:
-        return engine.run()
-    except RunFailure as exc:
-        engine.write_failure(str(exc))
-        raise
+        done = _skip_if_done(results, run_dir)  # the other process may have finished it
+        if done is not None:
+            return done
+        store.remove_partial_files(run_dir)  # writes a kill cut short
+        engine = Engine(spec, seed, run_dir, device, reporter)
+        try:
+            return engine.run()
+        except RunFailure as exc:
+            engine.write_failure(str(exc))
+            raise
+        except OSError as exc:
+            message = disk_error(exc, run_dir)
+            engine.write_failure(message)
+            raise RunFailure(message) from None
+    finally:
+        lock.release()
 
 
 @contextlib.contextmanager

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import errno
+from pathlib import Path
+
 
 class PracticeError(Exception):
     """A failure to report to the user as one line, without a traceback."""
@@ -19,3 +22,24 @@ class RunFailure(PracticeError):
     """A run or a command failed at run time: exit code 1."""
 
     exit_code = 1
+
+
+class Interrupted(PracticeError):
+    """SIGINT or SIGTERM: a checkpoint was written; exit 128 + the signal (130, 143)."""
+
+    def __init__(self, signum: int, message: str) -> None:
+        super().__init__(message)
+        self.signum = signum
+        self.exit_code = 128 + signum
+
+
+def disk_error(exc: OSError, where: Path) -> str:
+    """One line for a failed write (a full disk above all)."""
+    where = exc.filename or where
+    if exc.errno == errno.ENOSPC:
+        return (
+            f"no space left on device while writing {where}; nothing partial was kept: "
+            "free some space and rerun the same command (a run resumes from its last "
+            "complete checkpoint)"
+        )
+    return f"cannot write {where}: {exc.strerror or exc}"

@@ -70,6 +70,17 @@ def describe(phase: Phase) -> str:
     return f"train {phase.amount} {phase.unit.replace('_', ' ')}"
 
 
+def describe_position(schedule: list[Phase], phase: int, progress: int) -> str:
+    """Where a run stands: ``phase 3/5 (practice 300 steps (practice memory)), 120/300``."""
+    n = len(schedule)
+    if phase >= n:
+        return f"the end of its {n} phases"
+    p = schedule[phase]
+    total = {Collect: "transitions", Practice: "grad_steps", Train: "amount"}.get(type(p))
+    done = f", {progress}/{getattr(p, total)}" if total else ""
+    return f"phase {phase + 1}/{n} ({describe(p)}){done}"
+
+
 def _iterations(spec: RunSpec, first_rl: int, rounds: int, memory: Memory) -> list[Phase]:
     """Short RL training, then Q -> practice, short practice, practice -> Q; repeated.
 

@@ -8,6 +8,7 @@ Layout under ``<results-dir>``::
     runs/<run id>/_steps.parquet     step-level logs (ε, losses)
     runs/<run id>/_checkpoint.pt     everything needed to continue the run
     runs/<run id>/_snapshots/*.pt    torso weights at phase ends (activation figures)
+    runs/<run id>/_lock              held (flock) by the process running it: pid, host
 
 pyarrow's dataset discovery skips names starting with ``_`` or ``.``, so
 ``pandas.read_parquet("<results-dir>/runs")`` reads exactly the episode rows of
@@ -23,7 +24,9 @@ import io
 import json
 import os
 import platform
+import socket
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -150,6 +153,56 @@ class Store:
             out.append(m)
         return out
 
+    def run_states(self) -> list[dict[str, Any]]:
+        """What every run directory holds, for ``practice status``: done, running (and
+        who holds it), interrupted (by which signal, or killed) and where it resumes,
+        or failed with its error."""
+        from practicecli.methods import build_schedule, describe_position
+
+        out: list[dict[str, Any]] = []
+        if not self.runs.is_dir():
+            return out
+        for d in sorted(p for p in self.runs.iterdir() if p.is_dir()):
+            if d.name.startswith((".", "_")):
+                continue
+            row: dict[str, Any] = {"run": d.name, "episodes": None, "updated": None}
+            holder = RunLock(d).holder()
+            try:
+                m = self.read_manifest(d)
+            except RunFailure as exc:
+                out.append(row | {"state": "corrupt", "detail": str(exc)})
+                continue
+            where = ""
+            if m is not None:
+                c = m.get("counters", {})
+                row |= {"episodes": c.get("episode"), "updated": m.get("updated")}
+                row |= {k: m.get(k) for k in ("env", "method", "seed", "profile")}
+                try:
+                    where = describe_position(
+                        build_schedule(spec_of(m)), c.get("phase", 0), c.get("phase_progress", 0)
+                    )
+                except (KeyError, TypeError, ValueError):
+                    where = f"phase {c.get('phase', '?')}"
+                ckpt = m.get("last_checkpoint") or {}
+                if ckpt and (d / "_checkpoint.pt").exists():
+                    row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
+            status = None if m is None else m.get("status")
+            if holder is not None:
+                saved = f"saved at {where}" if m is not None else "nothing saved yet"
+                state, detail = "running", f"{describe_holder(holder)}; {saved}"
+            elif m is None:
+                state, detail = "started", "killed before anything was saved; reruns from scratch"
+            elif status == "done":
+                state, detail = "done", f"{m.get('wall_s', 0):.0f} s of wall time"
+            elif status == "failed":
+                state, detail = "failed", str(m.get("error"))
+            elif status == "interrupted":
+                state, detail = "interrupted", f"by {m.get('error')}; resumes there"
+            else:  # "running" in the manifest, but nobody holds the lock: killed
+                state, detail = "interrupted", f"process gone (killed?); resumes from {where}"
+            out.append(row | {"state": state, "detail": detail})
+        return out
+
     # -- episode rows ----------------------------------------------------------------
     def episodes(self, run_dir: str | Path) -> pd.DataFrame:
         return read_parquet(Path(run_dir) / "episodes.parquet")
@@ -172,6 +225,85 @@ def read_parquet(path: Path) -> pd.DataFrame:
 
 def spec_of(manifest: dict[str, Any]) -> RunSpec:
     return from_dict(manifest["spec"])
+
+
+# -- locks ---------------------------------------------------------------------------
+
+
+class RunLock:
+    """An exclusive ``flock`` on ``<run dir>/_lock``, so two processes never run one run.
+
+    The kernel drops the lock when its holder dies (even by SIGKILL), so a crash
+    never leaves a run locked. The file says who holds it (pid, host, since).
+    """
+
+    def __init__(self, run_dir: Path) -> None:
+        self.path = run_dir / "_lock"
+        self._fh: Any = None
+
+    def acquire(self, wait: bool = False) -> bool:
+        """Take the lock; False if another process holds it and ``wait`` is off."""
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(self.path, "a+")  # noqa: SIM115 (held open while the run goes on)
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            fh.close()
+            return False
+        fh.seek(0)
+        fh.truncate()
+        holder = {"pid": os.getpid(), "host": socket.gethostname(), "since": _now()}
+        fh.write(json.dumps(holder) + "\n")
+        fh.flush()
+        self._fh = fh
+        return True
+
+    def release(self) -> None:
+        if self._fh is not None:
+            import fcntl
+
+            fcntl.flock(self._fh, fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+    def holder(self) -> dict[str, Any] | None:
+        """Who holds the lock now, or None if nobody does."""
+        import fcntl
+
+        if not self.path.exists():
+            return None
+        with open(self.path, "a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                try:
+                    return json.loads(fh.read() or "{}")  # type: ignore[no-any-return]
+                except json.JSONDecodeError:
+                    return {}
+            fcntl.flock(fh, fcntl.LOCK_UN)
+            return None
+
+
+def describe_holder(holder: dict[str, Any]) -> str:
+    pid, host, since = (holder.get(k, "?") for k in ("pid", "host", "since"))
+    return f"pid {pid} on {host} since {since}"
+
+
+def remove_partial_files(run_dir: Path) -> list[Path]:
+    """Temporary files of writes a kill interrupted (their holder is gone)."""
+    gone = []
+    for tmp in run_dir.glob(".*.tmp*"):
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+            gone.append(tmp)
+    return gone
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
 
 
 # -- atomic writes -------------------------------------------------------------------

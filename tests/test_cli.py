@@ -157,67 +157,6 @@ def test_list_names_every_figure():
         assert fid in r.output
 
 
-@pytest.mark.parametrize(
-    ("args", "needle"),
-    [
-        (["run", "fig9.9"], "unknown figure 'fig9.9'"),
-        (["run", "fig5.5", "--seeds", "0"], "--seeds 0"),
-        (["run", "fig5.5", "--seeds", "-2"], "--seeds -2"),
-        (["run", "fig5.5", "--profile", "fast"], "unknown profile"),
-        (["run", "fig5.5", "--precision", "fp8"], "--precision fp8"),
-        (["run", "fig5.5", "--device", "tpu"], "--device tpu"),
-        (["run", "fig5.5", "--set", "dqn.nope=1"], "unknown key"),
-        (["run", "fig5.5", "--set", "dqn.batch_size=abc"], "expected an integer"),
-        (["run", "fig5.5", "--set", "dqn.lr=-0.1"], "dqn.lr=-0.1"),
-        (["run", "fig5.5", "--set", "dqn.batch_size=5000"], "dqn.replay_capacity=1000"),
-        (["run", "fig5.5", "--set", "practice.target=pixels"], "valid: stack, last_frame"),
-        (["run", "fig5.5", "--set", "practice.target=last_frame"], "valid on the maze: stack"),
-        (["run", "fig5.7", "--set", "env.layout_seed=3"], "for the maze, not Atari"),
-        (["compare", "base", "greedy"], "unknown method 'greedy'"),
-        (["compare", "base", "--format", "xml"], "--format xml"),
-    ],
-)
-def test_bad_input_is_one_line_exit_2(args, needle, tmp_path):
-    r = invoke(*args, *(["--results-dir", tmp_path] if args[0] in ("run", "compare") else []))
-    assert r.exit_code == 2, r.output
-    assert needle in r.output
-    assert "Traceback" not in r.output
-    assert not (tmp_path / "runs").exists()
-
-
-def test_malformed_map_from_the_command_line(tmp_path):
-    bad = tmp_path / "bad.txt"
-    bad.write_text("S..\n...\n...\n")
-    r = invoke(
-        "run",
-        "fig5.5",
-        "--profile",
-        "smoke",
-        "--device",
-        "cpu",
-        "--results-dir",
-        tmp_path / "R",
-        "--set",
-        f"env.map_file={bad}",
-    )
-    assert r.exit_code == 2
-    assert str(bad) in r.output and "no goal" in r.output
-
-
-def test_results_dir_that_is_a_file(tmp_path):
-    f = tmp_path / "file"
-    f.write_text("x")
-    r = invoke("run", "fig5.5", "--profile", "smoke", "--device", "cpu", "--results-dir", f)
-    assert r.exit_code == 2 and "is a file" in r.output
-    assert f.read_text() == "x"
-
-
-def test_compare_with_no_results(tmp_path):
-    r = invoke("compare", "base", "one-step", "--results-dir", tmp_path)
-    assert r.exit_code == 1
-    assert "no finished runs" in r.output and "practice run" in r.output
-
-
 def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
     r = invoke("plot", "fig6.1", "--results-dir", smoke_results / "R", "--figures-dir", tmp_path)
     assert r.exit_code == 0, r.output

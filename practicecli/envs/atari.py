@@ -85,6 +85,11 @@ class LifeLossTerminal(gym.Wrapper[Any, Any, Any, Any]):
         return obs, reward, bool(terminated or life_lost), truncated, info
 
 
+def sign_reward(reward: SupportsFloat) -> float:
+    """The learner's reward: the sign of the game's (raw scores stay in ``info``)."""
+    return float(np.sign(float(reward)))
+
+
 def make_atari(
     game: str, max_episode_steps: int = MAX_AGENT_STEPS, render_mode: str | None = None
 ) -> gym.Env[Any, Any]:
@@ -103,7 +108,7 @@ def make_atari(
     if "FIRE" in env.unwrapped.get_action_meanings():  # type: ignore[attr-defined]
         env = FireReset(env)
     env = LifeLossTerminal(env)
-    env = gym.wrappers.TransformReward(env, lambda r: float(np.sign(float(r))))
+    env = gym.wrappers.TransformReward(env, sign_reward)
     env = gym.wrappers.FrameStackObservation(env, FRAME_STACK)
     env = gym.wrappers.TimeLimit(env, max_episode_steps=max_episode_steps)
     return env

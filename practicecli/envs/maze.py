@@ -156,6 +156,17 @@ def default_layout(size: int) -> MazeLayout:
     return parse_layout(text, source=f"practicecli/envs/maps/{name}")
 
 
+def choose_layout(size: int, map_file: str | None, layout_seed: int | None) -> MazeLayout:
+    """A map file, a random solvable layout from a seed, or the default layout."""
+    if map_file is not None and layout_seed is not None:
+        raise UsageError("give a maze map file or a layout seed, not both")
+    if map_file is not None:
+        return load_layout(map_file)
+    if layout_seed is not None:
+        return random_layout(size, layout_seed)
+    return default_layout(size)
+
+
 def path_length_range(size: int) -> tuple[int, int]:
     """Shortest-path lengths accepted for random layouts: 10-16 on 8x8, 18-26 on 16x16."""
     return size + 2, min(2 * size, 26)
@@ -215,14 +226,7 @@ class VisualMazeEnv(gym.Env[np.ndarray, np.int64]):
         layout_seed: int | None = None,
         render_mode: str | None = "rgb_array",
     ) -> None:
-        if map_file is not None and layout_seed is not None:
-            raise UsageError("give a maze map file or a layout seed, not both")
-        if map_file is not None:
-            layout = load_layout(map_file)
-        elif layout_seed is not None:
-            layout = random_layout(size, layout_seed)
-        else:
-            layout = default_layout(size)
+        layout = choose_layout(size, map_file, layout_seed)
         self.layout = layout
         self.render_mode = render_mode
         n = layout.size

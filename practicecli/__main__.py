@@ -1,0 +1,3 @@
+from practicecli.cli import main
+
+main()

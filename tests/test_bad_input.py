@@ -1,0 +1,184 @@
+"""Bad input, through the real CLI: one line naming the bad value and the valid choices,
+exit 2 (usage) or 1 (runtime), no traceback, and nothing already written changed.
+
+Every case runs against a store that already holds a finished run (and a figures
+directory with a figure in it); the test fingerprints every file before and after.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+SMOKE = ["--profile", "smoke", "--device", "cpu"]
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """A store with a finished smoke run of maze8/base, and its figure drawn."""
+    from typer.testing import CliRunner
+
+    from practicecli.cli import app
+
+    root = tmp_path_factory.mktemp("written")
+    runner = CliRunner()
+    r = runner.invoke(
+        app, ["run", "fig5.5", "--method", "base", *SMOKE, "--results-dir", str(root / "R")]
+    )
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["plot", "table5.1", "--figures-dir", str(root / "F")])
+    assert r.exit_code == 0, r.output
+    return root
+
+
+def fingerprint(root: Path) -> dict[str, tuple[int, str]]:
+    return {
+        str(p.relative_to(root)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
+def bad(cli, root: Path, *args, code: int) -> str:
+    """Run a bad command; check the exit code, the one line, and that nothing changed."""
+    before = fingerprint(root)
+    r = cli(*args)
+    assert r.exit_code == code, r.output
+    assert "Traceback" not in r.output
+    lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, r.output
+    assert lines[0].startswith("error: ")
+    assert fingerprint(root) == before, "a bad command changed files already written"
+    return lines[0]
+
+
+MAPS = {  # the fault each message must name -> a map with it
+    "no goal": "S...\n....\n....\n....\n",
+    "ragged rows": "S...\n...\n....\n...G\n",
+    "the goal is unreachable": "S.#.\n..#.\n###.\n...G\n",
+    "unknown character 'x'": "S...\n.x..\n....\n...G\n",
+}
+
+
+USAGE = [
+    (["run", "fig9.9"], ["unknown figure 'fig9.9'", "valid: fig5.1"]),
+    (["run", "fig5.5", "--seeds", "0"], ["--seeds 0", "positive whole number"]),
+    (["run", "fig5.5", "--seeds", "-2"], ["--seeds -2"]),
+    (["run", "fig5.5", "--seeds", "abc"], ["--seeds abc"]),
+    (["run", "fig5.5", "--profile", "fast"], ["--profile fast", "valid: paper, quick, smoke"]),
+    (["run", "fig5.5", "--method", "greedy"], ["--method greedy", "valid: base, one-step"]),
+    (["run", "fig5.5", "--env", "pong"], ["--env pong", "valid: maze8"]),
+    (["run", "fig5.5", "--device", "tpu"], ["--device tpu", "valid: auto, cpu, cuda"]),
+    (["run", "fig5.5", "--precision", "fp8"], ["--precision fp8", "valid: fp32, bf16"]),
+    (["run", "fig5.5", "--set", "dqn.nope=1"], ["dqn.nope", "unknown key"]),
+    (["run", "fig5.5", "--set", "dqn.batch_size=abc"], ["dqn.batch_size=abc", "integer"]),
+    (["run", "fig5.5", "--set", "dqn.lr=-0.1"], ["dqn.lr=-0.1"]),
+    (["run", "fig5.5", "--set", "dqn.batch_size=5000"], ["dqn.replay_capacity=1000"]),
+    (["run", "fig5.5", "--set", "practice.target=pixels"], ["valid: stack, last_frame"]),
+    (["run", "fig5.5", "--set", "practice.target=last_frame"], ["valid on the maze: stack"]),
+    (["run", "fig5.7", "--set", "env.layout_seed=3"], ["for the maze, not Atari"]),
+    (["compare", "base", "greedy"], ["unknown method 'greedy'", "valid:"]),
+    (["compare", "base", "--format", "xml"], ["--format xml"]),
+    (["plot", "fig9.9"], ["unknown figure 'fig9.9'"]),
+    (["aggregate", "fig9.9"], ["unknown figure 'fig9.9'"]),
+]
+if not torch.cuda.is_available():
+    USAGE.append((["run", "fig5.5", "--device", "cuda"], ["--device cuda", "no CUDA GPU"]))
+
+
+@pytest.mark.parametrize(("args", "needles"), USAGE, ids=[" ".join(a) for a, _ in USAGE])
+def test_usage_errors_exit_2(args, needles, cli, written):
+    line = bad(cli, written, *args, "--results-dir", written / "R", code=2)
+    for needle in needles:
+        assert needle in line
+
+
+@pytest.mark.parametrize("fault", list(MAPS))
+def test_a_malformed_maze_map_is_named_with_its_fault(fault, cli, written, tmp_path):
+    path = tmp_path / "map.txt"
+    path.write_text(MAPS[fault])
+    args = ["run", "fig5.5", *SMOKE, "--results-dir", written / "R"]
+    line = bad(cli, written, *args, "--set", f"env.map_file={path}", code=2)
+    assert str(path) in line and fault in line
+
+
+def test_a_results_dir_that_is_a_file(cli, written):
+    f = written / "F" / "table5.1.md"
+    line = bad(cli, written, "run", "fig5.5", *SMOKE, "--results-dir", f, code=2)
+    assert str(f) in line and "is a file" in line
+    line = bad(cli, written, "status", "--results-dir", f, code=2)
+    assert "is a file" in line
+
+
+def test_a_results_dir_that_cannot_be_created(cli, written):
+    target = written / "F" / "table5.1.md" / "results"
+    line = bad(cli, written, "run", "fig5.5", *SMOKE, "--results-dir", target, code=2)
+    assert str(target) in line and "cannot be created" in line
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["plot", "fig5.5"],
+        ["aggregate", "fig5.5"],
+        ["compare", "base", "one-step"],
+        ["report"],
+    ],
+)
+def test_commands_with_no_results_name_what_is_missing(args, cli, written, tmp_path):
+    empty = tmp_path / "empty"
+    extra = ["--figures-dir", empty / "F"] if args[0] == "plot" else []
+    line = bad(cli, written, *args, "--results-dir", empty, *extra, code=1)
+    assert "practice run" in line  # the command that makes them
+    assert "no finished runs" in line or "no runs" in line
+    assert not empty.exists()
+
+
+@pytest.fixture
+def corrupt_copy(written, tmp_path):
+    copy = tmp_path / "R"
+    shutil.copytree(written / "R", copy)
+    (path,) = copy.glob("runs/*/episodes.parquet")
+    path.write_bytes(b"PAR1 this is not a parquet file")
+    return copy, path
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["compare", "base", "--env", "maze8", "--profile", "smoke"],
+        ["plot", "fig5.5", "--profile", "smoke"],
+        ["aggregate", "fig5.5", "--profile", "smoke"],
+    ],
+)
+def test_a_corrupt_parquet_file_is_named(args, cli, corrupt_copy, tmp_path):
+    copy, path = corrupt_copy
+    extra = ["--figures-dir", tmp_path / "F"] if args[0] == "plot" else []
+    line = bad(cli, tmp_path, *args, "--results-dir", copy, *extra, code=1)
+    assert str(path) in line and "corrupt parquet file" in line
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "fig5.5", *SMOKE],
+        ["plot", "fig5.5"],
+        ["compare", "base"],
+        ["aggregate", "fig5.5"],
+        ["report"],
+        ["status"],
+    ],
+)
+def test_a_store_from_a_newer_schema_is_refused(args, cli, written, tmp_path):
+    copy = tmp_path / "R"
+    shutil.copytree(written / "R", copy)
+    meta = copy / "store.json"
+    meta.write_text(json.dumps({"schema_version": 99, "tool": "practicecli"}))
+    extra = ["--figures-dir", tmp_path / "F"] if args[0] == "plot" else []
+    line = bad(cli, tmp_path, *args, "--results-dir", copy, *extra, code=1)
+    assert "newer practicecli" in line and "store schema 99" in line

@@ -1,0 +1,215 @@
+"""Exact resume: real `practice run` processes killed by real signals, then rerun.
+
+Each method runs once uninterrupted; then again in another store, stopped by a
+signal at exact points (``practicecli/faults.py``: the process signals itself when
+it reaches an env step, a practice update, a collected transition, or halfway
+through writing a checkpoint), rerun after each stop, and finally left to finish.
+Every row of ``episodes.parquet`` and ``_steps.parquet`` must equal the
+uninterrupted run's. Both sides are subprocesses, so they share thread counts.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from practicecli.store import RunLock
+
+KILL, INT = -signal.SIGKILL, 130  # return codes: killed by SIGKILL; SIGINT handled
+
+# figure, env, and the attempts: (PRACTICECLI_FAULT, resumes a checkpoint, return code).
+# A smoke run checkpoints only at the end of collection and of the first practice
+# (its wall-clock interval is 600 s), on SIGINT, and where a fault says CHECKPOINT,
+# so every case is exact. SIGINT checkpoints where it lands and exits 130.
+CASES = {
+    # 6 episodes of at most 40 steps, ~240 env steps
+    "base": (
+        "fig5.5",
+        "maze8",
+        [
+            ("CHECKPOINT@train:50,KILL@train:70", False, KILL),  # a mid-episode checkpoint
+            ("INT@train:110", True, INT),
+            ("CHECKPOINT@train:150,CHECKPOINT@train:170,KILL@checkpoint:2", True, KILL),
+        ],
+    ),
+    # collect 200, practice 4, transfer conv, train 6 episodes
+    "one-step": (
+        "fig5.5",
+        "maze8",
+        [
+            ("CHECKPOINT@collect:100,KILL@collect:150", False, KILL),  # during collection
+            ("KILL@checkpoint:1", True, KILL),  # halfway through the end-of-collection one
+            ("INT@practice:2", True, INT),  # during practice
+            ("KILL@train:100", True, KILL),  # during RL training
+        ],
+    ),
+    # collect, practice 4, transfer, freeze, then 2 x (train 2 episodes, practice 2)
+    "iterative": (
+        "fig5.10",
+        "maze8",
+        [
+            ("INT@collect:150", False, INT),
+            ("CHECKPOINT@practice:2,KILL@practice:3", True, KILL),
+            ("INT@train:50", True, INT),
+            ("KILL@practice:5", True, KILL),  # the first practice update of an iteration
+        ],
+    ),
+    # train 150 steps, practice 2 on the replay, train 150, practice 2, train 100
+    "shared": (
+        "fig5.13",
+        "breakout",
+        [
+            ("CHECKPOINT@train:100,KILL@train:120", False, KILL),  # mid-game: ALE state
+            ("INT@practice:1", True, INT),
+            ("CHECKPOINT@train:250,KILL@checkpoint:2", True, KILL),
+            ("INT@train:300", True, INT),  # learning has started (step 200)
+        ],
+    ),
+}
+
+
+def command(fig: str, env: str, method: str, results: Path, *extra: str) -> list[str]:
+    cmd = [sys.executable, "-m", "practicecli", "run", fig, "--env", env, "--method", method]
+    return [*cmd, "--profile", "smoke", "--device", "cpu", "--results-dir", str(results), *extra]
+
+
+def practice(
+    fig: str, env: str, method: str, results: Path, fault: str | None = None
+) -> subprocess.CompletedProcess[str]:
+    cmd = command(fig, env, method, results)
+    environ = {k: v for k, v in os.environ.items() if k != "PRACTICECLI_FAULT"}
+    if fault:
+        environ["PRACTICECLI_FAULT"] = fault
+    return subprocess.run(cmd, env=environ, capture_output=True, text=True, timeout=600)
+
+
+def rows(results: Path) -> dict[str, pd.DataFrame]:
+    (run,) = [d for d in (results / "runs").iterdir() if d.is_dir()]
+    return {f: pd.read_parquet(run / f) for f in ("episodes.parquet", "_steps.parquet")}
+
+
+def assert_same_rows(a: Path, b: Path) -> None:
+    ra, rb = rows(a), rows(b)
+    for name in ra:
+        assert len(ra[name]) > 0
+        pd.testing.assert_frame_equal(ra[name], rb[name], check_exact=True)
+
+
+@pytest.fixture(scope="module")
+def references(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reference")
+    out = {}
+    for method, (fig, env, _) in CASES.items():
+        r = practice(fig, env, method, root / method)
+        assert r.returncode == 0, r.stderr
+        out[method] = root / method
+    return out
+
+
+@pytest.mark.parametrize("method", list(CASES))
+def test_killed_and_interrupted_at_every_kind_of_point_resume_exactly(method, references, tmp_path):
+    fig, env, attempts = CASES[method]
+    store = tmp_path / "killed"
+    for fault, resumes, rc in attempts:
+        r = practice(fig, env, method, store, fault)
+        assert r.returncode == rc, (fault, r.returncode, r.stderr[-2000:])
+        assert ("resuming" in r.stderr) == resumes, (fault, r.stderr[-2000:])
+        if rc == INT:
+            last = r.stderr.strip().splitlines()[-1]
+            assert last.startswith("interrupted by SIGINT:"), last
+            assert "rerun the same command to resume" in last
+    r = practice(fig, env, method, store)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "resuming" in r.stderr
+    assert_same_rows(references[method], store)
+    (run,) = (store / "runs").iterdir()
+    assert not list(run.glob(".*.tmp*")), "a partial checkpoint was left behind"
+    assert not (run / "_checkpoint.pt").exists()  # a finished run keeps no checkpoint
+
+
+def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path):
+    store = tmp_path / "terminated"
+    cmd = command("fig5.5", "maze8", "base", store)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(store.glob("runs/*/_manifest.json")):  # the engine is running
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr[-2000:]
+    assert "interrupted by SIGTERM" in stderr
+    r = practice("fig5.5", "maze8", "base", store)
+    assert r.returncode == 0 and "resuming" in r.stderr
+    assert_same_rows(references["base"], store)
+
+
+def test_a_locked_run_is_skipped_or_waited_for(references, tmp_path):
+    """Another process holds the run's lock: skip it and say so; --wait waits."""
+    store = tmp_path / "locked"
+    run_dir = store / "runs" / next((references["base"] / "runs").iterdir()).name
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path; from practicecli.store import RunLock;"
+            "lock = RunLock(Path(sys.argv[1])); lock.acquire(); print('held', flush=True);"
+            "time.sleep(600)",
+            str(run_dir),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        assert RunLock(run_dir).holder()["pid"] == holder.pid
+        r = practice("fig5.5", "maze8", "base", store)
+        assert r.returncode == 0
+        assert f"another process runs it (pid {holder.pid}" in r.stderr
+        assert "locked" in r.stdout
+        assert not (run_dir / "episodes.parquet").exists()  # nothing was written
+        status = subprocess.run(
+            [sys.executable, "-m", "practicecli", "status", "--results-dir", str(store)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "COLUMNS": "250"},
+        )
+        assert "running" in status.stdout and f"pid {holder.pid}" in status.stdout
+        waiter = subprocess.Popen(
+            command("fig5.5", "maze8", "base", store, "--wait"),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(6)
+        assert waiter.poll() is None  # still waiting for the lock
+        holder.kill()  # the kernel drops a dead holder's lock
+        _, err = waiter.communicate(timeout=300)
+        assert waiter.returncode == 0 and "waiting" in err
+    finally:
+        holder.kill()
+    assert_same_rows(references["base"], store)
+
+
+def test_two_processes_on_one_store_run_each_run_once(references, tmp_path):
+    store = tmp_path / "shared-store"
+    cmd = command("fig5.5", "maze8", "base", store)
+    procs = [
+        subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0]
+    statuses = sorted(
+        next(s for s in ("done", "locked", "skipped") if f"│ {s}" in o) for o, _ in outs
+    )
+    assert statuses in (["done", "locked"], ["done", "skipped"])
+    assert_same_rows(references["base"], store)
