@@ -158,7 +158,10 @@ class RunSpec:
     profile: str = "paper"
     """Which profile the spec was resolved from (a label, not part of the hash)."""
     checkpoint_interval_s: float = 600.0  # seconds of wall time
-    """Checkpoint at least this often (and at phase ends); not part of the hash."""
+    """Checkpoint at least this often, at any step; not part of the hash."""
+    checkpoint_phase_ends: bool = True
+    """Also checkpoint at the end of every practice and RL phase (collection and the
+    first practice always); not part of the hash. Off at smoke, where runs last seconds."""
     log_interval: int = 100  # env steps or gradient steps
     """Step-level logs (losses, ε) are averaged over this many steps."""
 
@@ -168,7 +171,7 @@ class RunSpec:
 
 
 # Fields that cannot change a result: left out of the content hash.
-HASH_EXCLUDED = {"profile", "checkpoint_interval_s"}
+HASH_EXCLUDED = {"profile", "checkpoint_interval_s", "checkpoint_phase_ends"}
 # Fields fixed by the figure: `--set` may not change them.
 IDENTITY_KEYS = {"env.id", "method"}
 
@@ -484,6 +487,7 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
                 shared_initial_practice=2,
             ),
             log_interval=10,
+            checkpoint_phase_ends=False,
         )
     return _shrink_atari(spec, profile)
 
@@ -534,6 +538,7 @@ def _shrink_atari(spec: RunSpec, profile: str) -> RunSpec:
             early_stop_patience=200,
         ),
         checkpoint_interval_s=600.0,
+        checkpoint_phase_ends=False,
         log_interval=10,
     )
 

@@ -5,8 +5,9 @@ optimizers, the RNGs and the counters; each phase kind is one small method here:
 ``_collect``, ``_practice``, ``_transfer``, ``_freeze`` and ``_train``. No method has a
 loop of its own, so the comparison between methods stays controlled.
 
-Resume: the engine checkpoints at the end of collection and of the first practice,
-and by wall time at any step (``checkpoint_interval_s``). A checkpoint holds the
+Resume: the engine checkpoints at the end of every phase that does work
+(``checkpoint_phase_ends``; at smoke only after collection and the first practice), on
+SIGINT/SIGTERM, and by wall time at any step (``checkpoint_interval_s``). A checkpoint holds the
 networks, optimizers, memories, every RNG, the counters, the rows so far, the
 position in the schedule and the environment's own state (so it may fall in
 mid-episode, see ``envs/state.py``); episode rows are always written from the
@@ -281,8 +282,9 @@ class Engine:
             self.counters.phase_progress = 0
             if i == self._first_practice:
                 self._snapshot("after_initial_practice")
-            if isinstance(phase, Collect) or i == self._first_practice:
-                self._checkpoint()  # the costly phases to redo
+            every = self.spec.checkpoint_phase_ends and isinstance(phase, (Practice, Train))
+            if i < n - 1 and (isinstance(phase, Collect) or i == self._first_practice or every):
+                self._checkpoint()  # collection and the first practice: the costly ones
             self._safe_point()
         self._snapshot("final")
         self._finish()

@@ -9,9 +9,10 @@ import pandas as pd
 import pytest
 import torch
 
+from practicecli import faults
 from practicecli.config import resolve
-from practicecli.engine import Engine, run_one
-from practicecli.methods import Collect
+from practicecli.engine import Engine, NullReporter, run_one
+from practicecli.methods import Collect, Practice, Train
 from practicecli.store import Store
 
 CPU = torch.device("cpu")
@@ -116,9 +117,10 @@ def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
     assert m["counters"]["episode"] == 6
 
 
-def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path):
-    """Checkpoint mid-training (every episode), stop, resume: identical rows."""
-    spec = smoke("iterative", checkpoint_interval_s=1e-9)
+def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch):
+    """Checkpoint in mid-episode, crash later, resume: identical rows; the rows written
+    after the checkpoint are rolled back."""
+    spec = smoke("iterative")
     ref = Store(tmp_path / "ref")
     ref.ensure_writable()
     run_one(spec, 0, ref, CPU)
@@ -127,15 +129,9 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path):
     class Stop(Exception):
         pass
 
-    class StopAfter:
+    class StopAfter(NullReporter):
         def __init__(self, n):
             self.n = n
-
-        def phase_started(self, *a):
-            pass
-
-        def advance(self, amount=1):
-            pass
 
         def episode_done(self, row):
             if row["episode"] == self.n:
@@ -143,10 +139,12 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path):
 
     s = Store(tmp_path / "s")
     s.ensure_writable()
+    monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:70"))
     with pytest.raises(Stop):
         Engine(spec, 0, s.run_dir(spec, 0), CPU, StopAfter(3)).run()
+    monkeypatch.setattr(faults, "_FAULTS", None)
     partial = s.episodes(s.run_dir(spec, 0))
-    assert len(partial) == 3  # rows up to the last checkpoint (before episode 3 ended)
+    assert len(partial) == (expected["env_step"] <= 70).sum() >= 1  # the checkpoint's rows
     run_one(spec, 0, s, CPU)
     pd.testing.assert_frame_equal(s.episodes(s.run_dir(spec, 0)), expected)
 
@@ -166,3 +164,18 @@ def test_bf16_practice_loss_is_close_to_fp32():
     with e16.autocast():
         q16 = e16.q_net(e16._to_input(batch.obs)).float()
     assert torch.allclose(q16, q32, atol=5e-2, rtol=5e-2)
+
+
+@pytest.mark.parametrize("every", [True, False])
+def test_checkpoints_at_phase_ends(every, tmp_path):
+    """Every collection, practice and RL phase ends with a checkpoint (but the last,
+    which ends the run); off, only collection and the first practice do."""
+    small = tmp_path / "map.txt"
+    small.write_text("S..#\n.#..\n.#.#\n...G\n")  # 40x40 pixels: a small practice head
+    spec = smoke("iterative", checkpoint_phase_ends=str(every).lower(), **{"env.map_file": small})
+    engine = Engine(spec, 0, tmp_path / "run", CPU)
+    engine.run()
+    sched = engine.schedule
+    working = [i for i, p in enumerate(sched[:-1]) if isinstance(p, (Collect, Practice, Train))]
+    assert len(sched) == 13 and len(working) == 6
+    assert engine._checkpoints_written == (6 if every else 2)
