@@ -300,12 +300,28 @@ def run(
     wait: Annotated[
         bool, typer.Option("--wait", help="Wait for runs another process holds (else skip).")
     ] = False,
+    executor: Annotated[str, typer.Option("--executor", help="local (default) or ray.")] = "local",
+    workers: Annotated[
+        str, typer.Option("--workers", help="local: runs in N processes at once, or auto.")
+    ] = "1",
+    threads_per_run: Annotated[
+        int | None,
+        typer.Option("--threads-per-run", help="torch threads per run (default: cores/workers)."),
+    ] = None,
+    address: Annotated[
+        str | None, typer.Option("--address", help="ray: the cluster (default: a local one).")
+    ] = None,
+    cpus: Annotated[float, typer.Option("--cpus-per-run", help="ray: CPUs per run.")] = 1.0,
+    gpus: Annotated[
+        float, typer.Option("--gpus-per-run", help="ray: GPUs per run (fractions share one).")
+    ] = 0.0,
 ) -> None:
     """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed.
 
     Ctrl-C or SIGTERM checkpoints and exits (130 / 143); rerun the same command to resume.
     """
-    from practicecli.engine import resolve_device, run_one
+    from practicecli import executors
+    from practicecli.engine import resolve_device, run_one, torch_threads
 
     profile = _profile(profile)
     seed_list = _seeds(seeds)
@@ -322,9 +338,11 @@ def run(
     if dry_run:
         _print_plan(plan, results)
         return
-    dev = resolve_device(device)
+    opts = _executor_options(executor, workers, threads_per_run, address, cpus, gpus, wait, device)
+    # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
+    dev = resolve_device(device) if opts.executor == "local" else None
     results.ensure_writable()
-    summary = []
+    summary: list[tuple[RunSpec, int, Any, float]] = []
     with (
         interrupts.deferred(),
         Progress(
@@ -338,29 +356,55 @@ def run(
         ) as progress,
     ):
         overall = progress.add_task(f"runs ({profile})", total=len(plan))
-        for spec, seed in plan:
-            label = f"{spec.env.id}/{spec.method} seed {seed}"
-            reporter = RichReporter(progress, overall, label)
-            t0 = time.monotonic()
-            try:
-                result = run_one(spec, seed, results, dev, reporter, wait=wait)
-            finally:
-                reporter.close()
+        labels = [executors.label_of(spec, seed) for spec, seed in plan]
+        reporters = {label: RichReporter(progress, overall, label) for label in labels}
+
+        def done(spec: RunSpec, seed: int, result: Any, spent: float) -> None:
+            reporter = reporters[executors.label_of(spec, seed)]
+            reporter.close()
             if result.status == "locked":
                 reporter.note(
-                    f"skipped {label}: another process runs it ({result.holder}); "
+                    f"skipped {reporter.label}: another process runs it ({result.holder}); "
                     "`practice status` shows it, `--wait` waits for it"
                 )
             progress.advance(overall)
-            summary.append((spec, seed, result, time.monotonic() - t0))
-            signum = interrupts.pending()
-            if signum is not None and len(summary) < len(plan):
-                raise Interrupted(
-                    signum,
-                    f"interrupted by {interrupts.name(signum)} between runs; "
-                    "rerun the same command to go on",
-                )
-    table = Table(title=f"Runs in {results_dir} (profile {profile}, device {dev})")
+            summary.append((spec, seed, result, spent))
+
+        if opts.executor == "local" and opts.workers == 1:
+            assert dev is not None
+            with torch_threads(opts.threads):
+                for spec, seed in plan:
+                    reporter = reporters[executors.label_of(spec, seed)]
+                    t0 = time.monotonic()
+                    try:
+                        result = run_one(spec, seed, results, dev, reporter, wait=wait)
+                    finally:
+                        reporter.close()
+                    done(spec, seed, result, time.monotonic() - t0)
+                    signum = interrupts.pending()
+                    if signum is not None and len(summary) < len(plan):
+                        raise Interrupted(
+                            signum,
+                            f"interrupted by {interrupts.name(signum)} between runs; "
+                            "rerun the same command to go on",
+                        )
+        else:
+
+            def dispatch(label: str, kind: str, payload: Any) -> None:
+                r = reporters[label]
+                if kind == "phase":
+                    r.phase_started(*payload)
+                elif kind == "advance":
+                    r.advance(payload)
+                elif kind == "episode":
+                    r.episode_done(payload)
+                else:
+                    r.note(payload)
+
+            where = str(dev) if dev is not None else device
+            executors.execute(plan, results.root, where, opts, dispatch, done)
+    on = f"device {dev}" if dev is not None else f"Ray, device {device}"
+    table = Table(title=f"Runs in {results_dir} (profile {profile}, {on})")
     table.add_column("run", no_wrap=True)
     for col in ("status", "episodes", "RL steps", "interactions", "return, last 10%", "wall"):
         table.add_column(col)
@@ -372,9 +416,38 @@ def run(
             str(r.env_steps),
             str(r.env_interactions),
             "-" if r.final_return is None else f"{r.final_return:.1f}",
-            _fmt_duration(r.wall_s if r.status == "skipped" else spent),
+            _fmt_duration(spent if r.status == "locked" else r.wall_s),
         )
     out.print(table)
+
+
+def _executor_options(
+    executor: str,
+    workers: str,
+    threads: int | None,
+    address: str | None,
+    cpus: float,
+    gpus: float,
+    wait: bool,
+    device: str,
+) -> Any:
+    from practicecli import executors
+
+    if executor not in executors.EXECUTORS:
+        raise UsageError(
+            f"--executor {executor}: unknown (valid: {', '.join(executors.EXECUTORS)})"
+        )
+    n = executors.parse_workers(workers, device)
+    if executor == "ray" and workers != "1":
+        raise UsageError(f"--workers {workers}: local only (Ray places runs by --cpus-per-run)")
+    if executor == "local" and address is not None:
+        raise UsageError(f"--address {address}: only with --executor ray")
+    if threads is not None and threads < 1:
+        raise UsageError(f"--threads-per-run {threads}: must be 1 or more")
+    if cpus <= 0 or gpus < 0:
+        bad = f"--cpus-per-run {cpus:g}" if cpus <= 0 else f"--gpus-per-run {gpus:g}"
+        raise UsageError(f"{bad}: must be positive (GPUs may be 0 or a fraction)")
+    return executors.Options(executor, n, threads, address, cpus, gpus, wait)
 
 
 def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
@@ -767,7 +840,7 @@ def bench_throughput(
 try:  # Typer >= 0.26 vendors click; older versions depend on it.
     from typer._click.exceptions import UsageError as ClickUsageError
 except ImportError:  # pragma: no cover
-    from click.exceptions import UsageError as ClickUsageError  # type: ignore[no-redef]
+    from click.exceptions import UsageError as ClickUsageError  # type: ignore[no-redef,assignment]
 
 
 def main() -> None:

@@ -159,9 +159,10 @@ class RunSpec:
     """Which profile the spec was resolved from (a label, not part of the hash)."""
     checkpoint_interval_s: float = 600.0  # seconds of wall time
     """Checkpoint at least this often, at any step; not part of the hash."""
-    checkpoint_phase_ends: bool = True
-    """Also checkpoint at the end of every practice and RL phase (collection and the
-    first practice always); not part of the hash. Off at smoke, where runs last seconds."""
+    checkpoint_phase_ends: Literal["all", "costly", "none"] = "all"
+    """Which phase ends checkpoint: every collection, practice and RL phase (all), only
+    collection and the first practice (costly), none (smoke: runs last seconds). Not
+    part of the hash."""
     log_interval: int = 100  # env steps or gradient steps
     """Step-level logs (losses, ε) are averaged over this many steps."""
 
@@ -487,7 +488,7 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
                 shared_initial_practice=2,
             ),
             log_interval=10,
-            checkpoint_phase_ends=False,
+            checkpoint_phase_ends="none",
         )
     return _shrink_atari(spec, profile)
 
@@ -538,7 +539,7 @@ def _shrink_atari(spec: RunSpec, profile: str) -> RunSpec:
             early_stop_patience=200,
         ),
         checkpoint_interval_s=600.0,
-        checkpoint_phase_ends=False,
+        checkpoint_phase_ends="none",
         log_interval=10,
     )
 

@@ -6,7 +6,7 @@ optimizers, the RNGs and the counters; each phase kind is one small method here:
 loop of its own, so the comparison between methods stays controlled.
 
 Resume: the engine checkpoints at the end of every phase that does work
-(``checkpoint_phase_ends``; at smoke only after collection and the first practice), on
+(``checkpoint_phase_ends``: all, costly or none; none at smoke), on
 SIGINT/SIGTERM, and by wall time at any step (``checkpoint_interval_s``). A checkpoint holds the
 networks, optimizers, memories, every RNG, the counters, the rows so far, the
 position in the schedule and the environment's own state (so it may fall in
@@ -282,9 +282,8 @@ class Engine:
             self.counters.phase_progress = 0
             if i == self._first_practice:
                 self._snapshot("after_initial_practice")
-            every = self.spec.checkpoint_phase_ends and isinstance(phase, (Practice, Train))
-            if i < n - 1 and (isinstance(phase, Collect) or i == self._first_practice or every):
-                self._checkpoint()  # collection and the first practice: the costly ones
+            if i < n - 1 and self._checkpoint_after(i, phase):
+                self._checkpoint()
             self._safe_point()
         self._snapshot("final")
         self._finish()
@@ -298,6 +297,13 @@ class Engine:
             wall_s=self._wall(),
             final_return=float(np.mean(last)) if last else None,
         )
+
+    def _checkpoint_after(self, index: int, phase: Phase) -> bool:
+        mode = self.spec.checkpoint_phase_ends
+        costly = isinstance(phase, Collect) or index == self._first_practice
+        if mode == "costly":
+            return costly
+        return mode == "all" and (costly or isinstance(phase, (Practice, Train)))
 
     def _run_phase(self, index: int, phase: Phase) -> None:
         n = len(self.schedule)
@@ -546,6 +552,7 @@ class Engine:
             "schedule": [describe(p) for p in self.schedule],
             "counters": asdict(c),
             "device": str(self.device),
+            "torch_threads": torch.get_num_threads(),  # the CPU kernels' summation order
             "versions": store.versions(),
             "git_commit": store.git_commit(),
             "wall_s": round(self._wall(), 3),

@@ -32,6 +32,9 @@ class Interrupted(PracticeError):
         self.signum = signum
         self.exit_code = 128 + signum
 
+    def __reduce__(self) -> tuple[type, tuple[int, str]]:  # across processes (workers)
+        return (Interrupted, (self.signum, str(self)))
+
 
 def disk_error(exc: OSError, where: Path) -> str:
     """One line for a failed write (a full disk above all)."""

@@ -166,16 +166,16 @@ def test_bf16_practice_loss_is_close_to_fp32():
     assert torch.allclose(q16, q32, atol=5e-2, rtol=5e-2)
 
 
-@pytest.mark.parametrize("every", [True, False])
-def test_checkpoints_at_phase_ends(every, tmp_path):
-    """Every collection, practice and RL phase ends with a checkpoint (but the last,
-    which ends the run); off, only collection and the first practice do."""
+@pytest.mark.parametrize(("mode", "expected"), [("all", 6), ("costly", 2), ("none", 0)])
+def test_checkpoints_at_phase_ends(mode, expected, tmp_path):
+    """all: every collection, practice and RL phase ends with a checkpoint (but the last,
+    which ends the run); costly: collection and the first practice; none: no phase end."""
     small = tmp_path / "map.txt"
     small.write_text("S..#\n.#..\n.#.#\n...G\n")  # 40x40 pixels: a small practice head
-    spec = smoke("iterative", checkpoint_phase_ends=str(every).lower(), **{"env.map_file": small})
+    spec = smoke("iterative", checkpoint_phase_ends=mode, **{"env.map_file": small})
     engine = Engine(spec, 0, tmp_path / "run", CPU)
     engine.run()
     sched = engine.schedule
     working = [i for i, p in enumerate(sched[:-1]) if isinstance(p, (Collect, Practice, Train))]
     assert len(sched) == 13 and len(working) == 6
-    assert engine._checkpoints_written == (6 if every else 2)
+    assert engine._checkpoints_written == expected

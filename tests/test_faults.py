@@ -119,7 +119,8 @@ def test_a_full_disk_ends_cleanly_and_the_run_resumes(cli, tmp_path, monkeypatch
 
     monkeypatch.setattr(torch, "save", save)
     root = tmp_path / "R"
-    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, "--results-dir", root)
+    costly = ["--set", "checkpoint_phase_ends=costly"]  # after collection and 1st practice
+    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, *costly, "--results-dir", root)
     assert r.exit_code == 1
     line = one_line(r.output)
     assert "no space left on device while writing" in line and "rerun the same command" in line
@@ -129,7 +130,7 @@ def test_a_full_disk_ends_cleanly_and_the_run_resumes(cli, tmp_path, monkeypatch
     m = json.loads((d / "_manifest.json").read_text())
     assert m["status"] == "failed" and "no space left" in m["error"]
     monkeypatch.setattr(torch, "save", real_save)
-    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, "--results-dir", root)
+    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, *costly, "--results-dir", root)
     assert r.exit_code == 0, r.output
     assert "resuming" in r.output
     pd.testing.assert_frame_equal(episodes(root, "one-step"), episodes(reference.root, "one-step"))
@@ -139,7 +140,8 @@ def test_status_tells_every_state_apart(cli, tmp_path, monkeypatch):
     root = tmp_path / "R"
     assert cli("run", "fig5.5", "--method", "base", *SMOKE, "--results-dir", root).exit_code == 0
     monkeypatch.setattr(faults, "_FAULTS", faults._parse("INT@practice:2"))
-    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, "--results-dir", root)
+    costly = ["--set", "checkpoint_phase_ends=costly"]  # after collection and 1st practice
+    r = cli("run", "fig5.5", "--method", "one-step", *SMOKE, *costly, "--results-dir", root)
     assert r.exit_code == 130
     monkeypatch.setattr(faults, "_FAULTS", None)
 

@@ -25,8 +25,9 @@ from practicecli.store import RunLock
 KILL, INT = -signal.SIGKILL, 130  # return codes: killed by SIGKILL; SIGINT handled
 
 # figure, env, and the attempts: (PRACTICECLI_FAULT, resumes a checkpoint, return code).
-# A smoke run checkpoints only at the end of collection and of the first practice
-# (its wall-clock interval is 600 s), on SIGINT, and where a fault says CHECKPOINT,
+# These smoke runs checkpoint only at the end of collection and of the first practice
+# (checkpoint_phase_ends=costly; the wall-clock interval is 600 s), on SIGINT, and where
+# a fault says CHECKPOINT,
 # so every case is exact. SIGINT checkpoints where it lands and exits 130.
 CASES = {
     # 6 episodes of at most 40 steps, ~240 env steps
@@ -77,6 +78,7 @@ CASES = {
 
 def command(fig: str, env: str, method: str, results: Path, *extra: str) -> list[str]:
     cmd = [sys.executable, "-m", "practicecli", "run", fig, "--env", env, "--method", method]
+    cmd += ["--set", "checkpoint_phase_ends=costly"]  # smoke's default is none
     return [*cmd, "--profile", "smoke", "--device", "cpu", "--results-dir", str(results), *extra]
 
 

@@ -1,0 +1,355 @@
+"""Where the runs of one command execute: here, in N local worker processes, or as Ray tasks.
+
+Every executor calls the same ``engine.run_one`` on the same (spec, seed) and the same
+results store, so a run's rows do not depend on where it ran, only on its spec, its
+seed and the number of torch threads it computes with (the CPU kernels sum in a
+different order with a different thread count; ``Options.threads`` fixes it).
+
+Workers report to the driver through a queue (a ``multiprocessing`` queue locally, a
+``ray.util.queue.Queue`` actor on Ray): phase starts, progress, returns and notes,
+which the driver draws with the same progress bars as an in-process run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from practicecli import interrupts
+from practicecli.config import RunSpec, from_dict, to_dict
+from practicecli.errors import Interrupted, PracticeError, RunFailure, UsageError
+
+EXECUTORS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Options:
+    executor: str = "local"
+    workers: int = 1  # local: worker processes (1: this process)
+    threads: int | None = None  # torch threads per run (None: cores / workers)
+    address: str | None = None  # ray: the cluster to join (None: start one on loopback)
+    cpus_per_run: float = 1.0  # ray
+    gpus_per_run: float = 0.0  # ray (fractions share a GPU)
+    wait: bool = False  # wait for runs another process holds
+    max_retries: int = 3  # ray: a task whose worker died is retried (and resumes)
+
+
+def cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover (macOS)
+        return os.cpu_count() or 1
+
+
+def auto_workers(device: str) -> int:
+    """One worker per GPU; on a CPU one per 4 cores (1 on this project's 2 cores)."""
+    import torch
+
+    if device != "cpu" and torch.cuda.is_available():
+        return torch.cuda.device_count()
+    return max(1, cores() // 4)
+
+
+def parse_workers(text: str, device: str) -> int:
+    if text == "auto":
+        return auto_workers(device)
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise UsageError(f"--workers {text}: must be a positive whole number or auto")
+    return n
+
+
+def threads_per_run(options: Options) -> int:
+    if options.threads is not None:
+        return options.threads
+    if options.executor == "ray":
+        return max(1, int(options.cpus_per_run))
+    return max(1, cores() // options.workers)
+
+
+# -- what runs in a worker ---------------------------------------------------------------
+
+
+class QueueReporter:
+    """The engine's reporter inside a worker: events to the driver, progress batched."""
+
+    def __init__(self, queue: Any, label: str) -> None:
+        self.queue, self.label = queue, label
+        self._pending = 0
+        self._sent = time.monotonic()
+
+    def _put(self, kind: str, payload: Any) -> None:
+        self.queue.put((self.label, kind, payload))
+
+    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+        self._flush()
+        self._put("phase", (index, count, name, total, unit))
+
+    def advance(self, amount: int = 1) -> None:
+        self._pending += amount
+        if time.monotonic() - self._sent > 0.5:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._pending:
+            self._put("advance", self._pending)
+            self._pending = 0
+        self._sent = time.monotonic()
+
+    def episode_done(self, row: dict[str, Any]) -> None:
+        if row["episode"] % 5 == 0:
+            self._put("episode", {"episode": row["episode"], "return": row["return"]})
+
+    def note(self, message: str) -> None:
+        self._put("note", message)
+
+
+def label_of(spec: RunSpec, seed: int) -> str:
+    return f"{spec.env.id}/{spec.method} seed {seed}"
+
+
+def _run_in_worker(
+    spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool,
+    queue: Any,
+) -> Any:  # fmt: skip
+    import torch
+
+    from practicecli.engine import resolve_device, run_one
+    from practicecli.store import Store
+
+    torch.set_num_threads(threads)
+    spec = from_dict(spec_dict)
+    reporter = QueueReporter(queue, label_of(spec, seed))
+    try:
+        with interrupts.deferred():
+            return run_one(spec, seed, Store(root), resolve_device(device), reporter, wait)
+    finally:
+        reporter._flush()
+
+
+_WORKER_QUEUE: Any = None
+
+
+def _init_local_worker(queue: Any) -> None:
+    """An idle worker ignores Ctrl-C (the driver decides); a run records it and checkpoints."""
+    import signal
+
+    global _WORKER_QUEUE
+    _WORKER_QUEUE = queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _local_task(
+    spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool
+) -> Any:
+    return _run_in_worker(spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE)
+
+
+# -- the driver --------------------------------------------------------------------------
+
+Dispatch = Callable[[str, str, Any], None]  # (run label, event kind, payload)
+Done = Callable[[RunSpec, int, Any, float], None]  # (spec, seed, RunResult, seconds)
+
+
+def execute(
+    jobs: Sequence[tuple[RunSpec, int]],
+    root: Path,
+    device: str,
+    options: Options,
+    dispatch: Dispatch,
+    done: Done,
+) -> None:
+    """Run every job; ``dispatch`` gets worker events, ``done`` each finished run."""
+    if options.executor == "ray":
+        _execute_ray(jobs, root, device, options, dispatch, done)
+    else:
+        _execute_pool(jobs, root, device, options, dispatch, done)
+
+
+def _drain(queue: Any, dispatch: Dispatch) -> None:
+    import queue as q
+
+    while True:
+        try:
+            label, kind, payload = queue.get_nowait()
+        except q.Empty:
+            return
+        dispatch(label, kind, payload)
+
+
+def _execute_pool(
+    jobs: Sequence[tuple[RunSpec, int]],
+    root: Path,
+    device: str,
+    options: Options,
+    dispatch: Dispatch,
+    done: Done,
+) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    threads = threads_per_run(options)
+    started: dict[cf.Future[Any], tuple[RunSpec, int, float]] = {}
+    with cf.ProcessPoolExecutor(
+        max_workers=options.workers,
+        mp_context=ctx,
+        initializer=_init_local_worker,
+        initargs=(queue,),
+    ) as pool:
+        for spec, seed in jobs:
+            args = (to_dict(spec), seed, str(root), device, threads, options.wait)
+            started[pool.submit(_local_task, *args)] = (spec, seed, time.monotonic())
+        _collect(started, lambda: _drain(queue, dispatch), done, pool)
+        _drain(queue, dispatch)
+
+
+def _collect(
+    started: dict[Any, tuple[RunSpec, int, float]],
+    poll: Callable[[], None],
+    done: Done,
+    pool: cf.ProcessPoolExecutor,
+) -> None:
+    """Wait for the futures, polling worker events. On SIGINT/SIGTERM the runs not yet
+    started are cancelled and the signal is passed to every worker (a terminal's Ctrl-C
+    reaches them anyway; a `kill` of the driver would not), so each running run
+    checkpoints and stops."""
+    import signal
+
+    pending = set(started)
+    error: PracticeError | None = None
+    forwarded = False
+    while pending:
+        finished, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+        poll()
+        signum = interrupts.pending()
+        if signum is not None and not forwarded:
+            forwarded = True
+            for fut in pending:
+                fut.cancel()
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                if proc.is_alive() and signum != signal.SIGINT:
+                    os.kill(proc.pid, signum)
+            pending = {f for f in pending if not f.cancelled()}
+        for fut in finished:
+            spec, seed, t0 = started[fut]
+            try:
+                result = fut.result()
+            except PracticeError as exc:
+                error = error or exc
+                continue
+            except cf.process.BrokenProcessPool:
+                error = error or RunFailure(
+                    f"a worker process died while running {label_of(spec, seed)}; "
+                    "rerun the same command to resume from its last checkpoint"
+                )
+                continue
+            done(spec, seed, result, time.monotonic() - t0)
+        if error is not None and isinstance(error, Interrupted):
+            continue  # every worker got the signal too: let each checkpoint
+    if error is not None:
+        raise error
+    signum = interrupts.pending()
+    if signum is not None:
+        raise Interrupted(signum, f"interrupted by {interrupts.name(signum)}; rerun to go on")
+
+
+def _execute_ray(
+    jobs: Sequence[tuple[RunSpec, int]],
+    root: Path,
+    device: str,
+    options: Options,
+    dispatch: Dispatch,
+    done: Done,
+) -> None:
+    host = (options.address or "127.0.0.1").rsplit(":", 1)[0]
+    if host in ("127.0.0.1", "localhost", "::1", "[::1]"):
+        # Ray on one machine, loopback only: without this Ray swaps 127.0.0.1 for the
+        # machine's outward address (read when Ray is imported, so set it first).
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    try:
+        import ray
+        from ray.util.queue import Queue
+    except ImportError:
+        raise UsageError(
+            "--executor ray: Ray is not installed (pip install 'practicecli[ray]')"
+        ) from None
+    started_here = False
+    if not ray.is_initialized():
+        if options.address:
+            ray.init(address=options.address, log_to_driver=False)
+        else:  # a private single-machine cluster, on loopback only
+            ray.init(
+                num_cpus=cores(),
+                include_dashboard=False,
+                _node_ip_address="127.0.0.1",
+                object_store_memory=100 * 1024 * 1024,
+                log_to_driver=False,
+            )
+        started_here = True
+    try:
+        queue = Queue()
+        task = ray.remote(_run_in_worker).options(
+            num_cpus=options.cpus_per_run,
+            num_gpus=options.gpus_per_run,
+            max_retries=options.max_retries,  # a dead worker: retried, resumes
+            retry_exceptions=False,
+        )
+        threads = threads_per_run(options)
+        refs: dict[Any, tuple[RunSpec, int, float]] = {}
+        for spec, seed in jobs:
+            args = (to_dict(spec), seed, str(root.resolve()), device, threads, options.wait)
+            refs[task.remote(*args, queue)] = (spec, seed, time.monotonic())
+
+        def poll() -> None:
+            n = queue.qsize()
+            for label, kind, payload in queue.get_nowait_batch(n) if n else []:
+                dispatch(label, kind, payload)
+
+        pending = list(refs)
+        error: BaseException | None = None
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1, timeout=0.2)
+            poll()
+            for ref in ready:
+                spec, seed, t0 = refs[ref]
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:
+                    cause = getattr(exc, "cause", None)
+                    error = error or (
+                        cause
+                        if isinstance(cause, PracticeError)
+                        else RunFailure(f"{label_of(spec, seed)}: {str(exc).splitlines()[0]}")
+                    )
+                    continue
+                except ray.exceptions.RayError as exc:
+                    error = error or RunFailure(
+                        f"{label_of(spec, seed)}: {type(exc).__name__} after "
+                        f"{options.max_retries} retries; rerun to resume from its checkpoint"
+                    )
+                    continue
+                done(spec, seed, result, time.monotonic() - t0)
+            signum = interrupts.pending()
+            if signum is not None and error is None:
+                for ref in pending:
+                    ray.cancel(ref)
+                error = Interrupted(
+                    signum,
+                    f"interrupted by {interrupts.name(signum)}: unfinished Ray tasks cancelled "
+                    "(each resumes from its last checkpoint); rerun the same command to go on",
+                )
+                break
+        poll()
+        if error is not None:
+            raise error
+    finally:
+        if started_here:
+            ray.shutdown()
