@@ -139,8 +139,9 @@ def test_a_killed_ray_worker_is_retried_and_resumes(ray_on_loopback, one_worker,
     def killer() -> None:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and not killed:
-            for digest in root.glob("runs/*-s0/_checkpoint.pt.sha256"):
-                pid = json.loads((digest.parent / "_lock").read_text())["pid"]
+            # renamed into place only once complete and its checksum written
+            for ckpt in root.glob("runs/*-s0/_checkpoint.pt"):
+                pid = json.loads((ckpt.parent / "_lock").read_text())["pid"]
                 os.kill(pid, 9)
                 killed.append(pid)
             time.sleep(0.05)
