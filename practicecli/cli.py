@@ -38,7 +38,7 @@ from practicecli.config import (
     format_value,
     parse_overrides,
 )
-from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error
+from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
 
 app = typer.Typer(
     name="practice",
@@ -89,13 +89,7 @@ def _profile(profile: str) -> str:
 
 
 def _seeds(text: str) -> list[int]:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise UsageError(f"--seeds {text}: must be a positive whole number N (runs seeds 0..N-1)")
-    return list(range(n))
+    return list(range(positive_int("--seeds", text, "a positive whole number N (seeds 0..N-1)")))
 
 
 # -- list / show ---------------------------------------------------------------------------

@@ -46,3 +46,14 @@ def disk_error(exc: OSError, where: Path) -> str:
             "complete checkpoint)"
         )
     return f"cannot write {where}: {exc.strerror or exc}"
+
+
+def positive_int(flag: str, text: str, valid: str) -> int:
+    """``text`` as a whole number >= 1, or a UsageError naming the flag and the value."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise UsageError(f"{flag} {text}: must be {valid}")
+    return n

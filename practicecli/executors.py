@@ -23,7 +23,7 @@ from typing import Any
 
 from practicecli import interrupts
 from practicecli.config import RunSpec, from_dict, to_dict
-from practicecli.errors import Interrupted, PracticeError, RunFailure, UsageError
+from practicecli.errors import Interrupted, PracticeError, RunFailure, UsageError, positive_int
 
 EXECUTORS = ("local", "ray")
 
@@ -59,13 +59,7 @@ def auto_workers(device: str) -> int:
 def parse_workers(text: str, device: str) -> int:
     if text == "auto":
         return auto_workers(device)
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise UsageError(f"--workers {text}: must be a positive whole number or auto")
-    return n
+    return positive_int("--workers", text, "a positive whole number or auto")
 
 
 def threads_per_run(options: Options) -> int:
