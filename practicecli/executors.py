@@ -211,7 +211,9 @@ def _collect(
     done: Done,
     pool: cf.ProcessPoolExecutor,
 ) -> None:
-    """Wait for the futures, polling worker events. On SIGINT/SIGTERM the runs not yet
+    """Wait for the futures, polling worker events; runs already going finish (or
+    checkpoint) even after another failed, and the first error is raised at the end.
+    On SIGINT/SIGTERM the runs not yet
     started are cancelled and the signal is passed to every worker (a terminal's Ctrl-C
     reaches them anyway; a `kill` of the driver would not), so each running run
     checkpoints and stops."""
@@ -246,8 +248,6 @@ def _collect(
                 )
                 continue
             done(spec, seed, result, time.monotonic() - t0)
-        if error is not None and isinstance(error, Interrupted):
-            continue  # every worker got the signal too: let each checkpoint
     if error is not None:
         raise error
     signum = interrupts.pending()
