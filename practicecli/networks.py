@@ -77,11 +77,25 @@ class _TakenActionLinear(torch.autograd.Function):
     action, so the cost is that of one action's block per sample instead of |A|;
     the gradients equal those of the full head followed by selecting slice a_i,
     because the loss does not depend on the other slices (tests check this).
+
+    Two measured choices (``practice bench practice``, maze 8x8, 2 CPU cores):
+    the forward is computed as W[a] h^T (D x 512 times 512 x n), 25% faster than
+    h W[a]^T for the few rows of a block; and the weight and bias gradients are
+    written straight into ``.grad`` in a buffer the head keeps, instead of a fresh
+    (|A|, D, 512) tensor that autograd would then add in: that allocation, its page
+    faults and the zeroing cost as much as the Adam step. Semantics are autograd's:
+    an existing ``.grad`` is accumulated into; after ``zero_grad(set_to_none=True)``
+    the kept buffer is overwritten (so do not hold on to a ``.grad`` without a clone).
     """
 
     @staticmethod
     def forward(  # type: ignore[override]
-        ctx: Any, h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor, actions: torch.Tensor
+        ctx: Any,
+        h: torch.Tensor,
+        weight: torch.Tensor,
+        bias: torch.Tensor,
+        actions: torch.Tensor,
+        head: PracticeHead,
     ) -> torch.Tensor:
         # Under bf16 autocast h arrives in bf16: compute in h's dtype, keep fp32 weights.
         out = h.new_empty((h.shape[0], weight.shape[1]))
@@ -89,31 +103,47 @@ class _TakenActionLinear(torch.autograd.Function):
         for a in torch.unique(actions).tolist():
             idx = (actions == a).nonzero(as_tuple=True)[0]
             w, b = weight[a].to(h.dtype), bias[a].to(h.dtype)
-            out[idx] = torch.addmm(b, h[idx], w.t())
+            out[idx] = torch.addmm(b[:, None], w, h[idx].t()).t()
             groups.append((a, idx))
         ctx.groups = groups
+        ctx.head = head
         ctx.save_for_backward(h, weight)
         return out
 
     @staticmethod
     def backward(ctx: Any, grad_out: torch.Tensor) -> Any:  # type: ignore[override]
         h, weight = ctx.saved_tensors
-        grad_h = grad_w = grad_b = None
+        head: PracticeHead = ctx.head
+        grad_h = None
         if ctx.needs_input_grad[0]:
             grad_h = h.new_zeros(h.shape)
-        if ctx.needs_input_grad[1]:
-            grad_w = torch.zeros_like(weight)
-        if ctx.needs_input_grad[2]:
-            grad_b = weight.new_zeros(weight.shape[:2])
+        params = {"weight": ctx.needs_input_grad[1], "bias": ctx.needs_input_grad[2]}
+        grads = {name: head.grad_buffer(name) for name, needed in params.items() if needed}
+        seen = set()
         for a, idx in ctx.groups:
             g = grad_out[idx]
+            seen.add(a)
             if grad_h is not None:
                 grad_h[idx] = (g @ weight[a].to(g.dtype)).to(h.dtype)
-            if grad_w is not None:
-                torch.mm(g.t().to(weight.dtype), h[idx].to(weight.dtype), out=grad_w[a])
-            if grad_b is not None:
-                grad_b[a] = g.sum(0).to(weight.dtype)
-        return grad_h, grad_w, grad_b, None
+            gw = g.t().to(weight.dtype)
+            if "weight" in grads:
+                buf, fresh = grads["weight"]
+                if fresh:
+                    torch.mm(gw, h[idx].to(weight.dtype), out=buf[a])
+                else:
+                    buf[a].addmm_(gw, h[idx].to(weight.dtype))
+            if "bias" in grads:
+                buf, fresh = grads["bias"]
+                if fresh:
+                    torch.sum(gw, dim=1, out=buf[a])
+                else:
+                    buf[a] += gw.sum(1)
+        for buf, fresh in grads.values():
+            if fresh:  # blocks of actions absent from the batch get no gradient
+                for a in range(buf.shape[0]):
+                    if a not in seen:
+                        buf[a].zero_()
+        return grad_h, None, None, None, None
 
 
 class PracticeHead(nn.Module):
@@ -135,6 +165,20 @@ class PracticeHead(nn.Module):
         bound = 1.0 / math.sqrt(512)
         nn.init.uniform_(self.weight, -bound, bound)
         nn.init.uniform_(self.bias, -bound, bound)
+        self._grad_store: dict[str, torch.Tensor] = {}
+
+    def grad_buffer(self, name: str) -> tuple[torch.Tensor, bool]:
+        """``(param.grad, fresh)``: the gradient to write ``name``'s into; ``fresh`` when it
+        held no gradient, so it is to be overwritten (from the kept buffer) rather than
+        added to."""
+        param = getattr(self, name)
+        if param.grad is not None:
+            return param.grad, False
+        buf = self._grad_store.get(name)
+        if buf is None or buf.shape != param.shape or buf.device != param.device:
+            buf = self._grad_store[name] = torch.empty_like(param)
+        param.grad = buf
+        return buf, True
 
     def full(self, h: torch.Tensor) -> torch.Tensor:
         """f(s) for every action: (batch, |A|, *state_shape)."""
@@ -144,7 +188,7 @@ class PracticeHead(nn.Module):
 
     def taken(self, h: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """f(s)[a] for the taken actions only: (batch, *state_shape)."""
-        out = _TakenActionLinear.apply(h, self.weight, self.bias, actions)
+        out = _TakenActionLinear.apply(h, self.weight, self.bias, actions, self)
         return out.reshape(h.shape[0], *self.state_shape)
 
 

@@ -41,6 +41,72 @@ def test_taken_action_slice_equals_full_head_loss_and_gradients():
     assert torch.count_nonzero(sliced.practice_head.weight.grad[2]) == 0
 
 
+def _full_and_sliced():
+    torch.manual_seed(0)
+    full = PracticeNetwork(3, 36, 36, 4, (3, 36, 36))
+    sliced = PracticeNetwork(3, 36, 36, 4, (3, 36, 36))
+    sliced.load_state_dict(full.state_dict())
+    return full, sliced
+
+
+def _mse_full(net, x, a, target):
+    return ((net(x)[torch.arange(len(a)), a] - target) ** 2).mean()
+
+
+def _mse_taken(net, x, a, target):
+    return ((net.predict_taken(x, a) - target) ** 2).mean()
+
+
+def test_taken_slice_accumulates_like_autograd_and_overwrites_after_set_to_none():
+    full, sliced = _full_and_sliced()
+    g = torch.Generator().manual_seed(1)
+    batches = [
+        (torch.rand(6, 3, 36, 36, generator=g), a, torch.rand(6, 3, 36, 36, generator=g))
+        for a in (torch.tensor([0, 1, 1, 3, 0, 3]), torch.tensor([2, 2, 0, 2, 1, 1]))
+    ]
+    # Two backward passes without zeroing: the gradients add up, as autograd's do.
+    for x, a, t in batches:
+        _mse_full(full, x, a, t).backward()
+        _mse_taken(sliced, x, a, t).backward()
+    for p1, p2 in zip(full.parameters(), sliced.parameters(), strict=True):
+        assert torch.allclose(p1.grad, p2.grad, rtol=1e-4, atol=1e-8)
+    # set_to_none, then a batch without action 3: the kept buffer is overwritten, and
+    # the absent action's block is zero (not the stale sum of the two batches above).
+    full.zero_grad(set_to_none=True)
+    sliced.zero_grad(set_to_none=True)
+    x, a, t = batches[1]
+    _mse_full(full, x, a, t).backward()
+    _mse_taken(sliced, x, a, t).backward()
+    w1, w2 = full.practice_head.weight.grad, sliced.practice_head.weight.grad
+    assert torch.allclose(w1, w2, rtol=1e-4, atol=1e-8)
+    assert torch.count_nonzero(w2[3]) == 0
+    assert torch.count_nonzero(sliced.practice_head.bias.grad[3]) == 0
+    assert torch.count_nonzero(w2[2]) > 0
+
+
+def test_fast_practice_update_follows_the_plain_one():
+    """Taken-action slice + fused Adam (the engine's path) against the plain PyTorch
+    practice update (full head, default Adam): same losses and weights to 1e-5."""
+    full, sliced = _full_and_sliced()
+    plain_opt = torch.optim.Adam(full.parameters(), lr=1e-4)
+    fast_opt = torch.optim.Adam(sliced.parameters(), lr=1e-4, fused=True)
+    g = torch.Generator().manual_seed(2)
+    for _ in range(5):
+        x = torch.rand(8, 3, 36, 36, generator=g)
+        a = torch.randint(0, 4, (8,), generator=g)
+        t = torch.rand(8, 3, 36, 36, generator=g) * 2 - 1
+        losses = []
+        for net, opt, fn in ((full, plain_opt, _mse_full), (sliced, fast_opt, _mse_taken)):
+            loss = fn(net, x, a, t)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            losses.append(float(loss.detach()))
+        assert abs(losses[0] - losses[1]) < 1e-5
+    for (name, p1), (_, p2) in zip(full.named_parameters(), sliced.named_parameters(), strict=True):
+        assert torch.allclose(p1, p2, rtol=0, atol=1e-5), name
+
+
 def test_transfer_copies_exactly_the_named_tensors():
     torch.manual_seed(0)
     p = PracticeNetwork(3, 80, 80, 4, (3, 80, 80))
