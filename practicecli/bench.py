@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from practicecli.replay import Batch
+
 
 def _rss_bytes() -> int:
     """Current resident set size of this process (Linux /proc; else peak RSS)."""
@@ -101,9 +103,9 @@ def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: floa
     }
 
 
-def _practice_steps(eng: Any, n: int, rng: np.random.Generator) -> None:
+def _practice_steps(eng: Any, opt: torch.optim.Optimizer, n: int, rng: np.random.Generator) -> None:
     """``n`` practice updates of an engine (sample, loss, backward, Adam)."""
-    mem, opt = eng.practice_memory, eng.practice_opt
+    mem = eng.practice_memory
     for _ in range(n):
         loss = eng.practice_loss(mem.sample(eng.spec.practice.batch_size, rng))
         opt.zero_grad(set_to_none=True)
@@ -111,11 +113,25 @@ def _practice_steps(eng: Any, n: int, rng: np.random.Generator) -> None:
         opt.step()
 
 
+def _timed(fn: Any, device: torch.device) -> float:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    t0 = time.perf_counter()
+    fn()
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    return time.perf_counter() - t0
+
+
 def bench_practice(
-    env_ids: list[str], device: torch.device, precision: str, steps: int = 5
+    env_ids: list[str], device: torch.device, precision: str, steps: int = 5, rounds: int = 3
 ) -> list[dict]:
-    """Practice updates per second (Adam, the literal head of SPEC.md) per environment:
-    the full head beside the taken-action slice, and the max difference between them."""
+    """Practice updates per second (Adam, the literal head of SPEC.md) per environment,
+    three ways on the same network and memory: ``plain`` (the full head and PyTorch's
+    default Adam, what one would write first), ``full`` (the full head, fused Adam) and
+    ``taken`` (the engine's path: the taken-action slice and fused Adam). Rounds
+    alternate the three; each rate is the median over rounds. The max difference of
+    loss and gradients between the slice and the full head is on one batch."""
     import tempfile
     from pathlib import Path
 
@@ -135,7 +151,7 @@ def bench_practice(
         with tempfile.TemporaryDirectory() as tmp:
             eng = Engine(specs["taken"], 0, Path(tmp) / "run", device)
             net, mem = eng.practice_net, eng.practice_memory
-            assert net is not None and mem is not None
+            assert net is not None and mem is not None and eng.practice_opt is not None
             eng._collect(Collect(200))
             head = net.practice_head
             row["batch_size"] = eng.spec.practice.batch_size
@@ -158,23 +174,183 @@ def bench_practice(
                 for a, b in zip(grads["taken"], grads["full"], strict=True)
             )
             del grads
-            for mode, spec in specs.items():
+            lr = eng.spec.practice.lr
+            modes = {
+                "plain": (specs["full"], torch.optim.Adam(net.parameters(), lr=lr)),
+                "full": (specs["full"], eng.practice_opt),
+                "taken": (specs["taken"], eng.practice_opt),
+            }
+            rates: dict[str, list[float]] = {m: [] for m in modes}
+            rng = np.random.default_rng(0)
+            for spec, opt in modes.values():  # warm-up (Adam's state, allocations)
                 eng.spec = spec
-                rng = np.random.default_rng(0)
-                _practice_steps(eng, 1, rng)  # warm-up
-                if device.type == "cuda":
-                    torch.cuda.synchronize()
-                t0 = time.perf_counter()
-                _practice_steps(eng, steps, rng)
-                if device.type == "cuda":
-                    torch.cuda.synchronize()
-                row[f"{mode}_updates_per_s"] = round(steps / (time.perf_counter() - t0), 2)
-            row["speedup"] = round(row["taken_updates_per_s"] / row["full_updates_per_s"], 2)
+                _practice_steps(eng, opt, 1, rng)
+            for _ in range(rounds):
+                for mode, (spec, opt) in modes.items():
+                    eng.spec = spec
+                    t = _timed(lambda e=eng, o=opt, r=rng: _practice_steps(e, o, steps, r), device)
+                    rates[mode].append(steps / t)
+            for mode in modes:
+                row[f"{mode}_updates_per_s"] = round(float(np.median(rates[mode])), 2)
+            row["taken_vs_plain"] = round(
+                row["taken_updates_per_s"] / row["plain_updates_per_s"], 2
+            )
+            row["taken_vs_full"] = round(row["taken_updates_per_s"] / row["full_updates_per_s"], 2)
+            row["rounds"] = rounds
+            row["updates_per_round"] = steps
             row["peak_rss_bytes"] = _peak_rss_bytes()
             if device.type == "cuda":
                 row["peak_cuda_bytes"] = torch.cuda.max_memory_allocated()
         out.append(row)
     return out
+
+
+def _bare_q_network(c: int, h: int, w: int, n_actions: int) -> torch.nn.Module:
+    """The Nature-DQN network written out as a plain ``nn.Sequential``."""
+    from torch import nn
+
+    from practicecli.networks import conv_output_hw
+
+    oh, ow = conv_output_hw(h, w)
+    return nn.Sequential(
+        nn.Conv2d(c, 32, 8, 4),
+        nn.ReLU(),
+        nn.Conv2d(32, 64, 4, 2),
+        nn.ReLU(),
+        nn.Conv2d(64, 64, 3, 1),
+        nn.ReLU(),
+        nn.Flatten(),
+        nn.Linear(64 * oh * ow, 512),
+        nn.ReLU(),
+        nn.Linear(512, n_actions),
+    )
+
+
+class _BareUpdate:
+    """The DQN update as one would write it with no engine around it (CleanRL style):
+    NumPy batch -> tensors, target forward under no_grad, Huber, RMSprop step."""
+
+    def __init__(
+        self,
+        spec: Any,
+        obs_shape: tuple[int, ...],
+        channels_first: bool,
+        n_actions: int,
+        device: torch.device,
+        channels_last: bool,
+    ) -> None:
+        d = spec.dqn
+        c, h, w = obs_shape if channels_first else (obs_shape[2], obs_shape[0], obs_shape[1])
+        self.channels_first, self.device, self.d = channels_first, device, d
+        self.bf16 = spec.precision == "bf16"
+        self.online = _bare_q_network(c, h, w, n_actions).to(device)
+        if d.target_update_env_steps == 1:
+            self.target = self.online  # Table 5.1: synced every step
+        else:
+            self.target = _bare_q_network(c, h, w, n_actions).to(device)
+            self.target.load_state_dict(self.online.state_dict())
+        if channels_last:
+            self.online.to(memory_format=torch.channels_last)
+            self.target.to(memory_format=torch.channels_last)
+        self.opt = torch.optim.RMSprop(
+            self.online.parameters(), lr=d.lr, alpha=d.rmsprop_alpha, eps=d.rmsprop_eps
+        )
+
+    def _x(self, a: np.ndarray) -> torch.Tensor:
+        t = torch.from_numpy(a).to(self.device)
+        t = t if self.channels_first else t.permute(0, 3, 1, 2)
+        return t.float() / 255.0
+
+    def __call__(self, b: Any) -> None:
+        import contextlib
+
+        from torch.nn import functional as F
+
+        amp = (
+            torch.autocast(self.device.type, dtype=torch.bfloat16)
+            if self.bf16
+            else contextlib.nullcontext()
+        )
+        obs, next_obs = self._x(b.obs), self._x(b.next_obs)
+        actions = torch.from_numpy(b.actions).to(self.device)
+        rewards = torch.from_numpy(b.rewards).to(self.device)
+        done = torch.from_numpy(b.terminated).to(self.device).float()
+        with torch.no_grad(), amp:
+            next_q = self.target(next_obs).float().max(dim=1).values
+        y = rewards + self.d.gamma * (1.0 - done) * next_q
+        with amp:
+            q = self.online(obs).float().gather(1, actions[:, None]).squeeze(1)
+        loss = F.huber_loss(q, y, delta=self.d.huber_delta)
+        self.opt.zero_grad()
+        loss.backward()
+        self.opt.step()
+
+
+def bench_update(
+    env_id: str, device: torch.device, precision: str, updates: int = 30, rounds: int = 3
+) -> dict:
+    """DQN updates per second: the engine's ``dqn_update`` (paper settings: Table 5.2 for
+    Atari, minibatch 64 and a separate target network; Table 5.1 for the maze) beside
+    the same update as a bare PyTorch loop, in channels-last (as the engine) and in
+    plain NCHW. Every variant consumes the same pre-sampled uint8 minibatches, so
+    replay sampling is not in the figure; rounds alternate the variants, medians."""
+    import tempfile
+    from pathlib import Path
+
+    from practicecli.config import resolve
+    from practicecli.engine import Engine
+
+    spec = resolve(
+        env_id, "base", "paper", {"precision": precision, "dqn.replay_capacity": "10000"}
+    )
+    rng = np.random.default_rng(0)
+    with tempfile.TemporaryDirectory() as tmp:
+        eng = Engine(spec, 0, Path(tmp) / "run", device)
+        shape, n_actions, bs = eng.obs_shape, eng.num_actions, spec.dqn.batch_size
+        batches = [
+            Batch(
+                obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
+                actions=rng.integers(0, n_actions, bs).astype(np.int64),
+                rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
+                next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
+                terminated=rng.random(bs) < 0.01,
+            )
+            for _ in range(4)
+        ]
+        variants: dict[str, Any] = {
+            "engine": eng.dqn_update,
+            "bare": _BareUpdate(spec, shape, eng.channels_first, n_actions, device, True),
+            "bare_nchw": _BareUpdate(spec, shape, eng.channels_first, n_actions, device, False),
+        }
+
+        def loop(fn: Any, n: int) -> None:
+            for i in range(n):
+                fn(batches[i % len(batches)])
+
+        for fn in variants.values():  # warm-up: RMSprop state, oneDNN kernels
+            loop(fn, 3)
+        rates: dict[str, list[float]] = {k: [] for k in variants}
+        for _ in range(rounds):
+            for name, fn in variants.items():
+                rates[name].append(updates / _timed(lambda f=fn: loop(f, updates), device))
+    row: dict[str, Any] = {
+        "bench": "update",
+        "env": env_id,
+        "device": str(device),
+        "precision": precision,
+        "batch_size": bs,
+        "separate_target_network": spec.dqn.target_update_env_steps != 1,
+    }
+    for name in variants:
+        row[f"{name}_updates_per_s"] = round(float(np.median(rates[name])), 2)
+    row["engine_vs_bare"] = round(row["engine_updates_per_s"] / row["bare_updates_per_s"], 3)
+    row["channels_last_vs_nchw"] = round(
+        row["bare_updates_per_s"] / row["bare_nchw_updates_per_s"], 3
+    )
+    row["rounds"] = rounds
+    row["updates_per_round"] = updates
+    row["machine"] = machine()
+    return row
 
 
 class _StepClock:
@@ -206,7 +382,8 @@ def bench_throughput(
     env_id: str, steps: int, device: torch.device, precision: str, replay: int = 100_000
 ) -> dict:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
-    Table 5.2 with a smaller replay), measured after learning starts."""
+    Table 5.2 with a smaller replay; maze: Table 5.1), ``steps`` RL env steps, measured
+    after learning starts (the replay holds ``learning_starts`` transitions)."""
     import tempfile
     from pathlib import Path
 
@@ -214,17 +391,19 @@ def bench_throughput(
     from practicecli.engine import Engine
 
     atari = env_id in ATARI_ENVS
-    overrides = {"precision": precision}
+    overrides = {
+        "precision": precision,
+        "schedule.rl_budget": str(steps),
+        "schedule.budget_unit": "env_steps",
+    }
     if atari:
-        overrides |= {"schedule.rl_budget": str(steps), "dqn.replay_capacity": str(replay)}
+        overrides["dqn.replay_capacity"] = str(replay)
     spec = resolve(env_id, "base", "paper", overrides)
-    mark = spec.dqn.learning_starts if atari else 0
+    mark = spec.dqn.learning_starts
     clock = _StepClock(mark)
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", device, clock)
         t0 = time.perf_counter()
-        if mark == 0:
-            clock.t_mark = t0
         result = eng.run()
         if device.type == "cuda":
             torch.cuda.synchronize()
@@ -239,6 +418,9 @@ def bench_throughput(
         "env_steps": result.env_steps,
         "episodes": result.episodes,
         "learning_starts": mark,
+        "train_every": spec.dqn.train_every,
+        "batch_size": spec.dqn.batch_size,
+        "replay_capacity": spec.dqn.replay_capacity,
         "sps_after_learning_starts": round(after / (t1 - clock.t_mark), 1),
         "sps_overall": round(result.env_steps / (t1 - t0), 1),
         "wall_s": round(t1 - t0, 1),

@@ -771,10 +771,8 @@ def bench_replay(
 ) -> None:
     """Fill a replay with real transitions (random actions): bytes per transition, rates."""
     from practicecli import bench
-    from practicecli.config import ENVS
 
-    if env not in ENVS:
-        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+    _check_env(env)
     if capacity < 1:
         raise UsageError(f"--capacity {capacity}: must be >= 1")
     _print_bench([bench.bench_replay(env, capacity)], as_json, f"replay, {env}")
@@ -788,21 +786,24 @@ def bench_practice(
     ] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
-    steps: Annotated[int, typer.Option("--steps", help="Timed updates per head.")] = 5,
+    steps: Annotated[int, typer.Option("--steps", help="Timed updates per round.")] = 5,
+    rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
     as_json: JsonOpt = False,
 ) -> None:
-    """Practice updates per second, full head vs taken-action slice, and their difference."""
+    """Practice updates per second: plain (full head, default Adam), full head + fused
+    Adam, and the taken-action slice + fused Adam; the slice's loss/gradient difference."""
     from practicecli import bench
     from practicecli.config import ENVS
     from practicecli.engine import resolve_device
 
     envs = env or list(ENVS)
     for e in envs:
-        if e not in ENVS:
-            raise UsageError(f"--env {e}: unknown environment (valid: {', '.join(ENVS)})")
-    if precision not in PRECISIONS:
-        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
-    rows = bench.bench_practice(envs, resolve_device(device), precision, steps)
+        _check_env(e)
+    _check_precision(precision)
+    for name, value in (("--steps", steps), ("--rounds", rounds)):
+        if value < 1:
+            raise UsageError(f"{name} {value}: must be >= 1")
+    rows = bench.bench_practice(envs, resolve_device(device), precision, steps, rounds)
     _print_bench(rows, as_json, "practice update")
 
 
@@ -810,25 +811,64 @@ def bench_practice(
 @_handle
 def bench_throughput(
     env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
-    steps: Annotated[int, typer.Option("--steps", help="Atari: total RL env steps.")] = 20_000,
+    steps: Annotated[
+        int | None,
+        typer.Option("--steps", help="RL env steps (default: 20,000 Atari, 3,000 maze)."),
+    ] = None,
     device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
     precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
     as_json: JsonOpt = False,
 ) -> None:
-    """Env steps per second of real training (Atari: Table 5.2, replay 100,000; maze:
-    a whole paper-profile base run), after learning starts."""
+    """Env steps per second of real base-DQN training at the paper settings (Atari:
+    Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
     from practicecli import bench
-    from practicecli.config import ENVS
+    from practicecli.config import ATARI_ENVS, resolve
     from practicecli.engine import resolve_device
+
+    _check_env(env)
+    _check_precision(precision)
+    if steps is None:
+        steps = 20_000 if env in ATARI_ENVS else 3_000
+    starts = resolve(env, "base", "paper").dqn.learning_starts
+    if steps <= starts:
+        raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")
+    row = bench.bench_throughput(env, steps, resolve_device(device), precision)
+    _print_bench([row], as_json, f"training throughput, {env}")
+
+
+@bench_app.command("update")
+@_handle
+def bench_update(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
+    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    updates: Annotated[int, typer.Option("--updates", help="Timed updates per round.")] = 30,
+    rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
+    as_json: JsonOpt = False,
+) -> None:
+    """DQN updates per second: the engine's update beside a bare PyTorch loop."""
+    from practicecli import bench
+    from practicecli.engine import resolve_device
+
+    _check_env(env)
+    _check_precision(precision)
+    for name, value in (("--updates", updates), ("--rounds", rounds)):
+        if value < 1:
+            raise UsageError(f"{name} {value}: must be >= 1")
+    row = bench.bench_update(env, resolve_device(device), precision, updates, rounds)
+    _print_bench([row], as_json, f"DQN update, {env}")
+
+
+def _check_env(env: str) -> None:
+    from practicecli.config import ENVS
 
     if env not in ENVS:
         raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+
+
+def _check_precision(precision: str) -> None:
     if precision not in PRECISIONS:
         raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
-    if steps <= 10_000 and env in ("pong", "breakout", "freeway"):
-        raise UsageError(f"--steps {steps}: must exceed learning_starts=10000")
-    row = bench.bench_throughput(env, steps, resolve_device(device), precision)
-    _print_bench([row], as_json, f"training throughput, {env}")
 
 
 try:  # Typer >= 0.26 vendors click; older versions depend on it.

@@ -262,8 +262,10 @@ class Engine:
         return t if self.channels_first else t.permute(0, 3, 1, 2)
 
     def _to_input(self, obs: np.ndarray) -> torch.Tensor:
-        """uint8 observations -> float (B, C, H, W) in [0, 1]."""
-        return self._nchw_u8(obs).float().div_(255.0)
+        """uint8 observations -> float (B, C, H, W) in [0, 1], bf16 under --precision bf16
+        (what autocast would cast it to anyway: one pass over the batch instead of two)."""
+        dtype = torch.bfloat16 if self.spec.precision == "bf16" else torch.float32
+        return self._nchw_u8(obs).to(dtype).div_(255.0)
 
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:

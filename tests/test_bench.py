@@ -17,15 +17,43 @@ def test_bench_replay_json_counts_real_breakout_transitions(cli):
 
 
 def test_bench_practice_slice_equals_full_head(cli):
-    r = cli("bench", "practice", "--env", "maze8", "--steps", "1", "--json")
+    r = cli("bench", "practice", "--env", "maze8", "--steps", "1", "--rounds", "1", "--json")
     assert r.exit_code == 0, r.output
     row = json.loads(r.output.strip().splitlines()[-1])
     assert row["head_parameters"] == 4 * 80 * 80 * 3 * 513  # Linear(512, |A|·19200) + bias
     assert row["max_loss_diff"] < 1e-6 and row["max_grad_diff"] < 1e-5
     assert row["taken_updates_per_s"] > 0 and row["full_updates_per_s"] > 0
+    assert row["plain_updates_per_s"] > 0  # full head, PyTorch's default Adam
+    ratio = row["taken_updates_per_s"] / row["plain_updates_per_s"]
+    assert row["taken_vs_plain"] == round(ratio, 2)
 
 
 def test_bench_bad_env_is_a_usage_error(cli):
     r = cli("bench", "replay", "--env", "atlantis")
     assert r.exit_code == 2
     assert "atlantis" in r.output and "breakout" in r.output
+
+
+def test_bench_update_engine_and_bare_loop_on_the_paper_maze_update(cli):
+    r = cli("bench", "update", "--env", "maze8", "--updates", "2", "--rounds", "1", "--json")
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.output.strip().splitlines()[-1])
+    assert row["batch_size"] == 50 and row["separate_target_network"] is False  # Table 5.1
+    for k in ("engine_updates_per_s", "bare_updates_per_s", "bare_nchw_updates_per_s"):
+        assert row[k] > 0
+    ratio = row["engine_updates_per_s"] / row["bare_updates_per_s"]
+    assert row["engine_vs_bare"] == round(ratio, 3)
+
+
+def test_bench_throughput_maze_counts_steps_after_learning_starts(cli):
+    r = cli("bench", "throughput", "--env", "maze8", "--steps", "120", "--json")
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.output.strip().splitlines()[-1])
+    assert row["env_steps"] == 120 and row["learning_starts"] == 50 and row["train_every"] == 1
+    assert row["sps_after_learning_starts"] > 0
+
+
+def test_bench_steps_below_learning_starts_is_a_usage_error(cli):
+    r = cli("bench", "throughput", "--env", "breakout", "--steps", "5000")
+    assert r.exit_code == 2
+    assert "5000" in r.output and "learning_starts=10000" in r.output

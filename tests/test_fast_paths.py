@@ -1,0 +1,145 @@
+"""Every fast path of the engine gives the numbers of the plain path it replaces.
+
+The plain DQN update is the bare loop of `practice bench update` (an ``nn.Sequential``
+Nature-DQN, NCHW tensors, written CleanRL style); the engine adds channels-last
+tensors, a target network that is the online one when Table 5.1 syncs every step,
+inference mode when acting and bf16 autocast on request. Tolerances: fp32 paths agree
+to 1e-5 (only the order of float operations differs); bf16 keeps 8 bits of mantissa,
+so its Q-values and loss agree to 5e-2 relative.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from practicecli.bench import _BareUpdate
+from practicecli.config import resolve
+from practicecli.engine import Engine
+from practicecli.replay import Batch
+
+CPU = torch.device("cpu")
+NOWHERE = Path("/nonexistent-unused")  # the engines below never write
+
+
+def _engine(env: str, **overrides: str) -> Engine:
+    spec = resolve(env, "base", "paper", {"dqn.replay_capacity": "1000", **overrides})
+    return Engine(spec, 0, NOWHERE, CPU)
+
+
+def _batches(eng: Engine, n: int, seed: int = 0) -> list[Batch]:
+    rng = np.random.default_rng(seed)
+    bs, shape = eng.spec.dqn.batch_size, eng.obs_shape
+    return [
+        Batch(
+            obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
+            actions=rng.integers(0, eng.num_actions, bs).astype(np.int64),
+            rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
+            next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
+            terminated=rng.random(bs) < 0.2,
+        )
+        for _ in range(n)
+    ]
+
+
+def _bare_like(eng: Engine, channels_last: bool) -> _BareUpdate:
+    bare = _BareUpdate(
+        eng.spec, eng.obs_shape, eng.channels_first, eng.num_actions, CPU, channels_last
+    )
+    with torch.no_grad():  # same weights, matched by order (conv1..fc, then the head)
+        for p_bare, p_eng in zip(bare.online.parameters(), eng.q_net.parameters(), strict=True):
+            p_bare.copy_(p_eng)
+        if bare.target is not bare.online:
+            bare.target.load_state_dict(bare.online.state_dict())
+    return bare
+
+
+@pytest.mark.parametrize("env", ["maze8", "breakout"])
+def test_engine_update_equals_the_bare_nchw_loop(env):
+    """maze8: target = online (synced every step); breakout: a separate target network
+    (Table 5.2), minibatch 64, RMSprop. One update: same loss, same gradients, same
+    weights after the step. RMSprop's first step moves every weight by lr/sqrt(1 - alpha)
+    times the sign of its gradient, so a weight whose gradient is float noise may move
+    either way: weights whose gradients agree in sign must agree to 1e-6 after the step,
+    the others by at most two steps."""
+    eng = _engine(env)
+    bare = _bare_like(eng, channels_last=False)
+    b = _batches(eng, 1)[0]
+    loss = float(eng.dqn_update(b))
+    bare_loss = _bare_loss(bare, b)
+    assert loss == pytest.approx(bare_loss, rel=1e-5, abs=1e-7)
+    pairs = list(zip(bare.online.parameters(), eng.q_net.parameters(), strict=True))
+    step = eng.spec.dqn.lr / (1 - eng.spec.dqn.rmsprop_alpha) ** 0.5  # RMSprop's first step
+    for p_bare, p_eng in pairs:
+        # Compared as vectors. Summation order differs (channels-last), and a ReLU whose
+        # input is within float error of 0 may pass its gradient in one implementation
+        # and not the other: on Breakout's conv1/conv2 that is about 5e-4 of the norm.
+        assert _rel(p_eng.grad, p_bare.grad) < 2e-3
+        diff = (p_bare - p_eng).detach().abs()
+        # where |g| >> eps/sqrt(1 - alpha), the step is lr/sqrt(1 - alpha) times sign(g)
+        clear = (p_bare.grad * p_eng.grad > 0) & (p_eng.grad.abs() > 1e-5)
+        assert int(clear.sum()) > 0
+        assert float(diff[clear].max()) <= 1e-6
+        assert float(diff.max()) <= 2 * step + 1e-6  # a flipped sign: one step each way
+    assert eng.q_net.torso.conv1.weight.is_contiguous(memory_format=torch.channels_last)
+
+
+def _rel(a: torch.Tensor, b: torch.Tensor) -> float:
+    return float((a - b).norm() / b.norm())
+
+
+def _bare_loss(bare: _BareUpdate, b: Batch) -> float:
+    """Run one bare update and return its loss (recomputed before the step)."""
+    from torch.nn import functional as F
+
+    with torch.no_grad():
+        obs, nxt = bare._x(b.obs), bare._x(b.next_obs)
+        next_q = bare.target(nxt).max(dim=1).values
+        done = torch.from_numpy(b.terminated).float()
+        y = torch.from_numpy(b.rewards) + bare.d.gamma * (1.0 - done) * next_q
+        q = bare.online(obs).gather(1, torch.from_numpy(b.actions)[:, None]).squeeze(1)
+        loss = float(F.huber_loss(q, y, delta=bare.d.huber_delta))
+    bare(b)
+    return loss
+
+
+def test_channels_last_gives_the_nchw_q_values_and_gradients():
+    eng = _engine("breakout")
+    bare = _bare_like(eng, channels_last=False)
+    b = _batches(eng, 1)[0]
+    q_eng = eng.q_net(eng._to_input(b.obs))
+    q_bare = bare.online(bare._x(b.obs))
+    assert torch.allclose(q_eng, q_bare, rtol=1e-5, atol=1e-6)
+    q_eng.sum().backward()
+    q_bare.sum().backward()
+    for p_bare, p_eng in zip(bare.online.parameters(), eng.q_net.parameters(), strict=True):
+        assert _rel(p_eng.grad, p_bare.grad) < 1e-4
+
+
+def test_acting_in_inference_mode_picks_the_greedy_action_of_a_plain_forward():
+    eng = _engine("maze8")
+    obs = _batches(eng, 1)[0].obs
+    for o in obs[:10]:
+        with torch.no_grad():
+            expected = int(eng.q_net(eng._to_input(o[None])).argmax(1))
+        assert eng.act(o, eps=0.0) == expected
+    assert eng.q_net.torso.conv1.weight.grad is None  # acting left no gradient behind
+
+
+def test_bf16_update_tracks_fp32_within_tolerance():
+    e32 = _engine("breakout")
+    e16 = _engine("breakout", precision="bf16")
+    e16.q_net.load_state_dict(e32.q_net.state_dict())
+    e16.target_net.load_state_dict(e32.target_net.state_dict())
+    b = _batches(e32, 1, seed=3)[0]
+    q32 = e32.q_net(e32._to_input(b.obs))
+    with e16.autocast():
+        q16 = e16.q_net(e16._to_input(b.obs)).float()
+    assert torch.allclose(q16, q32, rtol=5e-2, atol=5e-3)
+    l32, l16 = float(e32.dqn_update(b)), float(e16.dqn_update(b))
+    assert l16 == pytest.approx(l32, rel=5e-2)
+    # the weights stay fp32 under autocast: only the matmuls ran in bf16
+    assert all(p.dtype == torch.float32 for p in e16.q_net.parameters())
