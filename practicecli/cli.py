@@ -94,24 +94,26 @@ def _seeds(text: str) -> list[int]:
 
 # -- list / show ---------------------------------------------------------------------------
 
-# Measured on the project's 2-core CPU, fp32 (README, Performance). Atari env steps:
-# `practice bench throughput` (107 steps/s after learning starts, one update per 4 steps);
-# practice steps: `practice bench practice` (batch 64, the taken-action slice).
+# Measured on the project's 2-core CPU, fp32 (README, Performance). Env steps:
+# `practice bench throughput` (Breakout 99 steps/s after learning starts, one update per
+# 4 steps; maze8 49 steps/s, one update per step); practice steps: `practice bench
+# practice` (the taken-action slice and fused Adam, maze batch 50, Atari batch 64).
 SECONDS_PER_ENV_STEP = {
-    "maze8": 0.024,
+    "maze8": 0.020,
     "maze16": 0.12,
-    "pong": 0.0093,
-    "breakout": 0.0093,
-    "freeway": 0.0093,
+    "pong": 0.0101,
+    "breakout": 0.0101,
+    "freeway": 0.0101,
 }
 SECONDS_PER_PRACTICE_STEP = {
-    "maze8": 0.13,
-    "maze16": 0.55,
-    "pong": 0.25,
-    "breakout": 0.18,
-    "freeway": 0.16,
+    "maze8": 0.087,
+    "maze16": 0.36,
+    "pong": 0.18,
+    "breakout": 0.137,
+    "freeway": 0.111,
 }
-STEPS_PER_EPISODE = {"maze8": 50, "maze16": 120}  # typical average over a paper run
+# Average episode length over a paper run (maze8: measured, seed 0, 10,941 steps / 300).
+STEPS_PER_EPISODE = {"maze8": 36, "maze16": 120}
 
 
 def estimate_seconds(spec: RunSpec) -> float | None:
