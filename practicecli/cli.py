@@ -76,6 +76,8 @@ def _handle(func: F) -> F:
 
 ResultsDir = Annotated[Path, typer.Option("--results-dir", help="Results store.")]
 Profile = Annotated[str, typer.Option("--profile", help=f"One of {', '.join(PROFILES)}.")]
+DeviceOpt = Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")]
+PrecisionOpt = Annotated[str, typer.Option("--precision", help="fp32 or bf16.")]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override a spec field, KEY=VALUE (repeatable); see `show`."),
@@ -283,8 +285,8 @@ def run(
     seeds: Annotated[str, typer.Option("--seeds", help="Run seeds 0..N-1.")] = "1",
     profile: Profile = "paper",
     results_dir: ResultsDir = Path("results"),
-    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
-    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
     set_: SetOpt = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
     method: Annotated[
@@ -786,8 +788,8 @@ def bench_practice(
     env: Annotated[
         list[str] | None, typer.Option("--env", help="Environments (default: all five).")
     ] = None,
-    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
-    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
     steps: Annotated[int, typer.Option("--steps", help="Timed updates per round.")] = 5,
     rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
     as_json: JsonOpt = False,
@@ -802,9 +804,7 @@ def bench_practice(
     for e in envs:
         _check_env(e)
     _check_precision(precision)
-    for name, value in (("--steps", steps), ("--rounds", rounds)):
-        if value < 1:
-            raise UsageError(f"{name} {value}: must be >= 1")
+    _check_counts(("--steps", steps), ("--rounds", rounds))
     rows = bench.bench_practice(envs, resolve_device(device), precision, steps, rounds)
     _print_bench(rows, as_json, "practice update")
 
@@ -817,8 +817,8 @@ def bench_throughput(
         int | None,
         typer.Option("--steps", help="RL env steps (default: 20,000 Atari, 3,000 maze)."),
     ] = None,
-    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
-    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
     as_json: JsonOpt = False,
 ) -> None:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
@@ -842,8 +842,8 @@ def bench_throughput(
 @_handle
 def bench_update(
     env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
-    device: Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")] = "auto",
-    precision: Annotated[str, typer.Option("--precision", help="fp32 or bf16.")] = "fp32",
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
     updates: Annotated[int, typer.Option("--updates", help="Timed updates per round.")] = 30,
     rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
     as_json: JsonOpt = False,
@@ -854,9 +854,7 @@ def bench_update(
 
     _check_env(env)
     _check_precision(precision)
-    for name, value in (("--updates", updates), ("--rounds", rounds)):
-        if value < 1:
-            raise UsageError(f"{name} {value}: must be >= 1")
+    _check_counts(("--updates", updates), ("--rounds", rounds))
     row = bench.bench_update(env, resolve_device(device), precision, updates, rounds)
     _print_bench([row], as_json, f"DQN update, {env}")
 
@@ -866,6 +864,12 @@ def _check_env(env: str) -> None:
 
     if env not in ENVS:
         raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+
+
+def _check_counts(*options: tuple[str, int]) -> None:
+    for name, value in options:
+        if value < 1:
+            raise UsageError(f"{name} {value}: must be >= 1")
 
 
 def _check_precision(precision: str) -> None:

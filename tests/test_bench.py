@@ -57,3 +57,9 @@ def test_bench_steps_below_learning_starts_is_a_usage_error(cli):
     r = cli("bench", "throughput", "--env", "breakout", "--steps", "5000")
     assert r.exit_code == 2
     assert "5000" in r.output and "learning_starts=10000" in r.output
+
+
+def test_bench_zero_rounds_is_a_usage_error(cli):
+    r = cli("bench", "update", "--env", "maze8", "--rounds", "0")
+    assert r.exit_code == 2
+    assert "--rounds 0" in r.output and ">= 1" in r.output
