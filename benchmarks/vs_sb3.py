@@ -4,8 +4,10 @@
     python benchmarks/vs_sb3.py --steps 20000 --rounds 2
 
 Each round runs, one after the other and each in a fresh process (so that one's replay
-and allocator do not weigh on the next): ours at fp32 (``practice bench throughput``),
-SB3's DQN, and ours with ``--precision bf16``. The figure is env steps per second
+and allocator do not weigh on the next): ours at fp32 (``practice bench throughput``,
+whose ``--compile auto`` compiles the update as a paper Breakout run does), ours at
+fp32 with ``--compile off`` (the eager engine, unless ``--no-eager``), SB3's DQN, and
+ours with ``--precision bf16`` (compiled). The figure is env steps per second
 after learning starts, on the same settings (Table 5.2): replay 100,000, learning
 starts at 10,000 steps, one update of a minibatch of 64 every 4 steps, target network
 synced every 10,000 steps, RMSprop (lr 1e-4, alpha 0.99, eps 1e-8), Huber loss,
@@ -106,6 +108,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--no-bf16", action="store_true", help="skip ours at bf16")
+    ap.add_argument("--no-eager", action="store_true", help="skip ours with --compile off")
     ap.add_argument("--sb3-worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", type=Path, default=HERE / "out" / "vs_sb3_breakout.json")
     args = ap.parse_args()
@@ -115,10 +118,10 @@ def main() -> None:
 
     ours = [sys.executable, "-m", "practicecli", "bench", "throughput", "--env", "breakout"]
     ours += ["--steps", str(args.steps), "--device", "cpu", "--json"]
-    variants = {
-        "ours_fp32": ours,
-        "sb3": [sys.executable, __file__, "--sb3-worker", "--steps", str(args.steps)],
-    }
+    variants = {"ours_fp32": ours}
+    if not args.no_eager:
+        variants["ours_fp32_eager"] = [*ours, "--compile", "off"]
+    variants["sb3"] = [sys.executable, __file__, "--sb3-worker", "--steps", str(args.steps)]
     if not args.no_bf16:
         variants["ours_bf16"] = [*ours, "--precision", "bf16"]
     runs: dict[str, list[dict]] = {k: [] for k in variants}
@@ -145,6 +148,8 @@ def main() -> None:
     }
     if "ours_bf16" in med:
         result["ratio_bf16_vs_sb3"] = round(med["ours_bf16"] / med["sb3"], 2)
+    if "ours_fp32_eager" in med:
+        result["ratio_fp32_eager_vs_sb3"] = round(med["ours_fp32_eager"] / med["sb3"], 2)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_name(f".{args.out.name}.tmp")
     tmp.write_text(json.dumps(result, indent=2) + "\n")

@@ -287,22 +287,31 @@ class _BareUpdate:
 
 
 def bench_update(
-    env_id: str, device: torch.device, precision: str, updates: int = 30, rounds: int = 3
+    env_id: str,
+    device: torch.device,
+    precision: str,
+    compile_: str = "auto",
+    updates: int = 30,
+    rounds: int = 3,
 ) -> dict:
     """DQN updates per second: the engine's ``dqn_update`` (paper settings: Table 5.2 for
     Atari, minibatch 64 and a separate target network; Table 5.1 for the maze) beside
     the same update as a bare PyTorch loop, in channels-last (as the engine) and in
-    plain NCHW. Every variant consumes the same pre-sampled uint8 minibatches, so
-    replay sampling is not in the figure; rounds alternate the variants, medians."""
+    plain NCHW. ``compile_``: as a paper-profile run of the env would (auto), on or
+    off; when the engine compiles, its eager update is timed too. Every variant
+    consumes the same pre-sampled uint8 minibatches, so replay sampling is not in the
+    figure; rounds alternate the variants, medians. The warm-up (3 updates, compiling
+    included) is not timed."""
     import tempfile
+    from dataclasses import replace
     from pathlib import Path
 
     from practicecli.config import resolve
-    from practicecli.engine import Engine
+    from practicecli.engine import Engine, compile_wanted
 
-    spec = resolve(
-        env_id, "base", "paper", {"precision": precision, "dqn.replay_capacity": "10000"}
-    )
+    overrides = {"precision": precision, "dqn.replay_capacity": "10000", "compile": compile_}
+    spec = resolve(env_id, "base", "paper", overrides)
+    compiled = compile_wanted(spec)
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", device)
@@ -317,11 +326,14 @@ def bench_update(
             )
             for _ in range(4)
         ]
-        variants: dict[str, Any] = {
-            "engine": eng.dqn_update,
-            "bare": _BareUpdate(spec, shape, eng.channels_first, n_actions, device, True),
-            "bare_nchw": _BareUpdate(spec, shape, eng.channels_first, n_actions, device, False),
-        }
+        variants: dict[str, Any] = {"engine": eng.dqn_update}
+        if compiled:
+            eager_spec = replace(spec, compile="off")
+            variants["engine_eager"] = Engine(eager_spec, 0, Path(tmp) / "eager", device).dqn_update
+        variants["bare"] = _BareUpdate(spec, shape, eng.channels_first, n_actions, device, True)
+        variants["bare_nchw"] = _BareUpdate(
+            spec, shape, eng.channels_first, n_actions, device, False
+        )
 
         def loop(fn: Any, n: int) -> None:
             for i in range(n):
@@ -340,10 +352,15 @@ def bench_update(
         "precision": precision,
         "batch_size": bs,
         "separate_target_network": spec.dqn.target_update_env_steps != 1,
+        "engine_compiled": compiled,
     }
     for name in variants:
         row[f"{name}_updates_per_s"] = round(float(np.median(rates[name])), 2)
     row["engine_vs_bare"] = round(row["engine_updates_per_s"] / row["bare_updates_per_s"], 3)
+    if compiled:
+        row["compiled_vs_eager"] = round(
+            row["engine_updates_per_s"] / row["engine_eager_updates_per_s"], 3
+        )
     row["channels_last_vs_nchw"] = round(
         row["bare_updates_per_s"] / row["bare_nchw_updates_per_s"], 3
     )
@@ -354,22 +371,28 @@ def bench_update(
 
 
 class _StepClock:
-    """A reporter that notes when RL training reaches ``mark`` env steps."""
+    """A reporter that notes the time of RL training's first DQN update (at the end of
+    that env step) and of the env step before it."""
 
-    def __init__(self, mark: int) -> None:
-        self.mark = mark
-        self.steps = 0
-        self.t_mark: float | None = None
+    def __init__(self) -> None:
+        self.engine: Any = None
         self.rl = False
+        self.t_prev: float | None = None
+        self.t_before: float | None = None
+        self.t_mark: float | None = None
+        self.step_at_mark = 0
 
     def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
         self.rl = name.startswith("train")
 
     def advance(self, amount: int = 1) -> None:
-        if self.rl:
-            self.steps += amount
-            if self.steps == self.mark:
-                self.t_mark = time.perf_counter()
+        if not self.rl or self.t_mark is not None:
+            return
+        now = time.perf_counter()
+        if self.engine.counters.rl_updates > 0:
+            self.t_before, self.t_mark = self.t_prev, now
+            self.step_at_mark = self.engine.counters.env_step
+        self.t_prev = now
 
     def episode_done(self, row: dict[str, Any]) -> None:
         pass
@@ -379,50 +402,64 @@ class _StepClock:
 
 
 def bench_throughput(
-    env_id: str, steps: int, device: torch.device, precision: str, replay: int = 100_000
+    env_id: str,
+    steps: int,
+    device: torch.device,
+    precision: str,
+    compile_: str = "auto",
+    replay: int = 100_000,
 ) -> dict:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
     Table 5.2 with a smaller replay; maze: Table 5.1), ``steps`` RL env steps, measured
-    after learning starts (the replay holds ``learning_starts`` transitions)."""
+    after learning starts (the replay holds ``learning_starts`` transitions; the clock
+    starts after the first update, which under compile includes compiling: reported
+    as ``first_update_s``). ``compile_`` auto compiles as a paper run of the env would,
+    not as a short run of ``steps`` would."""
     import tempfile
     from pathlib import Path
 
     from practicecli.config import ATARI_ENVS, resolve
-    from practicecli.engine import Engine
+    from practicecli.engine import Engine, compile_wanted
 
     atari = env_id in ATARI_ENVS
+    if compile_ == "auto":
+        compile_ = "on" if compile_wanted(resolve(env_id, "base", "paper")) else "off"
     overrides = {
         "precision": precision,
+        "compile": compile_,
         "schedule.rl_budget": str(steps),
         "schedule.budget_unit": "env_steps",
     }
     if atari:
         overrides["dqn.replay_capacity"] = str(replay)
     spec = resolve(env_id, "base", "paper", overrides)
-    mark = spec.dqn.learning_starts
-    clock = _StepClock(mark)
+    clock = _StepClock()
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", device, clock)
+        clock.engine = eng
         t0 = time.perf_counter()
         result = eng.run()
         if device.type == "cuda":
             torch.cuda.synchronize()
         t1 = time.perf_counter()
-    assert clock.t_mark is not None
-    after = result.env_steps - mark
+    assert clock.t_mark is not None and clock.t_before is not None
+    after = result.env_steps - clock.step_at_mark
     return {
         "bench": "throughput",
         "env": env_id,
         "device": str(device),
         "precision": precision,
+        "compiled": compile_ == "on",
         "env_steps": result.env_steps,
         "episodes": result.episodes,
-        "learning_starts": mark,
+        "learning_starts": spec.dqn.learning_starts,
+        "first_update_at_step": clock.step_at_mark,
         "train_every": spec.dqn.train_every,
         "batch_size": spec.dqn.batch_size,
         "replay_capacity": spec.dqn.replay_capacity,
         "sps_after_learning_starts": round(after / (t1 - clock.t_mark), 1),
         "sps_overall": round(result.env_steps / (t1 - t0), 1),
+        "first_update_s": round(clock.t_mark - clock.t_before, 4),
         "wall_s": round(t1 - t0, 1),
         "machine": machine(),
     }

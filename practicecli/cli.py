@@ -30,6 +30,7 @@ from rich.table import Table
 
 from practicecli import analysis, experiments, figures, interrupts, store
 from practicecli.config import (
+    COMPILE_MODES,
     METHODS,
     PRECISIONS,
     PROFILES,
@@ -78,6 +79,12 @@ ResultsDir = Annotated[Path, typer.Option("--results-dir", help="Results store."
 Profile = Annotated[str, typer.Option("--profile", help=f"One of {', '.join(PROFILES)}.")]
 DeviceOpt = Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")]
 PrecisionOpt = Annotated[str, typer.Option("--precision", help="fp32 or bf16.")]
+CompileOpt = Annotated[
+    str,
+    typer.Option(
+        "--compile", help="torch.compile the DQN update: auto (runs of 100,000+ RL steps), on, off."
+    ),
+]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override a spec field, KEY=VALUE (repeatable); see `show`."),
@@ -287,6 +294,7 @@ def run(
     results_dir: ResultsDir = Path("results"),
     device: DeviceOpt = "auto",
     precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
     set_: SetOpt = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
     method: Annotated[
@@ -323,13 +331,15 @@ def run(
 
     profile = _profile(profile)
     seed_list = _seeds(seeds)
-    if precision not in PRECISIONS:
-        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+    _check_precision(precision)
+    _check_compile(compile_)
     if device not in ("auto", "cpu", "cuda"):
         raise UsageError(f"--device {device}: unknown (valid: auto, cpu, cuda)")
     overrides = parse_overrides(set_ or [])
     if precision != "fp32":
         overrides = {"precision": precision, **overrides}
+    if compile_ != "auto":
+        overrides = {"compile": compile_, **overrides}
     plan = plan_runs(targets, profile, overrides, seed_list, method, env)
     _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
@@ -819,6 +829,7 @@ def bench_throughput(
     ] = None,
     device: DeviceOpt = "auto",
     precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
     as_json: JsonOpt = False,
 ) -> None:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
@@ -829,12 +840,13 @@ def bench_throughput(
 
     _check_env(env)
     _check_precision(precision)
+    _check_compile(compile_)
     if steps is None:
         steps = 20_000 if env in ATARI_ENVS else 3_000
     starts = resolve(env, "base", "paper").dqn.learning_starts
     if steps <= starts:
         raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")
-    row = bench.bench_throughput(env, steps, resolve_device(device), precision)
+    row = bench.bench_throughput(env, steps, resolve_device(device), precision, compile_)
     _print_bench([row], as_json, f"training throughput, {env}")
 
 
@@ -844,6 +856,7 @@ def bench_update(
     env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
     device: DeviceOpt = "auto",
     precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
     updates: Annotated[int, typer.Option("--updates", help="Timed updates per round.")] = 30,
     rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
     as_json: JsonOpt = False,
@@ -854,8 +867,9 @@ def bench_update(
 
     _check_env(env)
     _check_precision(precision)
+    _check_compile(compile_)
     _check_counts(("--updates", updates), ("--rounds", rounds))
-    row = bench.bench_update(env, resolve_device(device), precision, updates, rounds)
+    row = bench.bench_update(env, resolve_device(device), precision, compile_, updates, rounds)
     _print_bench([row], as_json, f"DQN update, {env}")
 
 
@@ -875,6 +889,11 @@ def _check_counts(*options: tuple[str, int]) -> None:
 def _check_precision(precision: str) -> None:
     if precision not in PRECISIONS:
         raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+
+
+def _check_compile(mode: str) -> None:
+    if mode not in COMPILE_MODES:
+        raise UsageError(f"--compile {mode}: unknown (valid: {', '.join(COMPILE_MODES)})")
 
 
 try:  # Typer >= 0.26 vendors click; older versions depend on it.

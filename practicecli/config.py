@@ -24,6 +24,7 @@ ATARI_ENVS = ("pong", "breakout", "freeway")
 ENVS = MAZE_ENVS + ATARI_ENVS
 PROFILES = ("paper", "quick", "smoke")
 PRECISIONS = ("fp32", "bf16")
+COMPILE_MODES = ("auto", "on", "off")
 LAYERS = ("conv1", "conv2", "conv3", "fc")
 CONV = ("conv1", "conv2", "conv3")
 DENSE = ("fc",)
@@ -163,6 +164,11 @@ class RunSpec:
     """Which phase ends checkpoint: every collection, practice and RL phase (all), only
     collection and the first practice (costly), none (smoke: runs last seconds). Not
     part of the hash."""
+    compile: Literal["auto", "on", "off"] = "auto"
+    """torch.compile the DQN update (the TD loss with its forward and backward, and the
+    RMSprop step): on, off, or auto (on for runs of at least 100,000 RL env steps, where
+    the one-off compile of about half a minute pays). Same results to float tolerance;
+    not part of the hash."""
     log_interval: int = 100  # env steps or gradient steps
     """Step-level logs (losses, ε) are averaged over this many steps."""
 
@@ -171,8 +177,8 @@ class RunSpec:
         return config_hash(self)
 
 
-# Fields that cannot change a result: left out of the content hash.
-HASH_EXCLUDED = {"profile", "checkpoint_interval_s", "checkpoint_phase_ends"}
+# Fields that cannot change a result (beyond float tolerance): left out of the hash.
+HASH_EXCLUDED = {"profile", "checkpoint_interval_s", "checkpoint_phase_ends", "compile"}
 # Fields fixed by the figure: `--set` may not change them.
 IDENTITY_KEYS = {"env.id", "method"}
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import logging
 import os
 import random
 import sys
@@ -54,6 +55,9 @@ from practicecli.replay import Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
 
 CHECKPOINT = "_checkpoint.pt"
+# compile=auto compiles the DQN update of runs with at least this many RL env steps
+# (Atari quick and paper): about 30 s of compiling here, repaid in about 40,000 steps.
+COMPILE_AUTO_MIN_STEPS = 100_000
 CHECKPOINT_PREV = "_checkpoint.prev.pt"
 
 
@@ -229,6 +233,7 @@ class Engine:
         self._obs: np.ndarray | None = None
         self._ep_return = 0.0
         self._ep_length = 0
+        self._update_fns: tuple[Any, Any] | None = None  # built at the first update
         self._env_seeded = False
         self._last_ckpt = time.monotonic()
         self._ckpt_position: tuple[int, ...] | None = None
@@ -463,23 +468,74 @@ class Engine:
 
     def dqn_update(self, batch: Batch) -> torch.Tensor:
         """One DQN gradient step on a minibatch; returns the (detached) loss."""
+        if self._update_fns is None:
+            self._update_fns = self._make_update_fns()
+        td_loss = self._update_fns[0]
+        args = (
+            self._nchw_u8(batch.obs),
+            self._nchw_u8(batch.next_obs),
+            self._to_device(batch.actions),
+            self._to_device(batch.rewards),
+            self._to_device(batch.terminated),
+        )
+        loss = self._compiled_or_eager(td_loss, self._td_loss, *args)
+        self.rl_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self._compiled_or_eager(self._update_fns[1], self.rl_opt.step)
+        self.counters.rl_updates += 1
+        return loss.detach()
+
+    def _td_loss(
+        self,
+        obs_u8: torch.Tensor,
+        next_u8: torch.Tensor,
+        actions: torch.Tensor,
+        rewards: torch.Tensor,
+        terminated: torch.Tensor,
+    ) -> torch.Tensor:
+        """Huber(Q(s, a), r + γ (1 - terminal) max_a' Q_target(s', a')) on uint8 pixels."""
         d = self.spec.dqn
-        obs = self._to_input(batch.obs)
-        next_obs = self._to_input(batch.next_obs)
-        actions = self._to_device(batch.actions)
-        rewards = self._to_device(batch.rewards)
-        terminated = self._to_device(batch.terminated)
+        dtype = torch.bfloat16 if self.spec.precision == "bf16" else torch.float32
+        obs, next_obs = obs_u8.to(dtype).div(255.0), next_u8.to(dtype).div(255.0)
         with torch.no_grad(), self.autocast():
             next_q = self.target_net(next_obs).float()
         y = losses.td_target(rewards, next_q, terminated, d.gamma)
         with self.autocast():
             q = self.q_net(obs).float().gather(1, actions[:, None]).squeeze(1)
-        loss = losses.huber(q, y, d.huber_delta)
-        self.rl_opt.zero_grad(set_to_none=True)
-        loss.backward()
-        self.rl_opt.step()
-        self.counters.rl_updates += 1
-        return loss.detach()
+        return losses.huber(q, y, d.huber_delta)
+
+    def compile_wanted(self) -> bool:
+        return compile_wanted(self.spec)
+
+    def _make_update_fns(self) -> tuple[Any, Any]:
+        if not self.compile_wanted():
+            return self._td_loss, self.rl_opt.step
+        # Compiled once per run (recompiled when a freeze changes requires_grad or a
+        # resume replaces the optimizer's state): fuses the pixel scaling into the
+        # first convolution's input, the ReLUs and the loss, and RMSprop's updates.
+        # Dynamo's caches are keyed on the code, not the engine: clear the previous run's
+        # graphs, or a process that runs many runs would reach its recompile limit.
+        torch._dynamo.reset()
+        # Dynamo warns once that it skips the optimizer's profiler annotation: noise.
+        logging.getLogger("torch._dynamo.variables.ctx_manager").setLevel(logging.ERROR)
+        return torch.compile(self._td_loss), torch.compile(self.rl_opt.step)
+
+    def _compiled_or_eager(self, fn: Any, eager: Any, *args: Any) -> Any:
+        """Call ``fn``; where torch.compile cannot build it (no C++ compiler, a platform
+        inductor does not support), ``compile=on`` fails the run and ``auto`` goes on
+        eagerly. Compilation fails before the graph runs, so nothing is applied twice."""
+        if fn is eager:
+            return fn(*args)
+        try:
+            return fn(*args)
+        except torch._dynamo.exc.TorchDynamoException as exc:
+            lines = str(exc).strip().splitlines()
+            reason = f"{type(exc).__name__}: {lines[0] if lines else ''}"
+            if self.spec.compile == "on":
+                raise RunFailure(f"compile=on: torch.compile failed ({reason})") from None
+            self.reporter.note(f"torch.compile failed ({reason}); the DQN update runs eagerly")
+            self._update_fns = (self._td_loss, self.rl_opt.step)
+            return eager(*args)
 
     # -- episodes and logs ----------------------------------------------------------
     def _reset_env(self) -> np.ndarray:
@@ -797,6 +853,15 @@ def _tensors(obj: Any) -> Any:
     if isinstance(obj, list):
         return [_tensors(v) for v in obj]
     return obj
+
+
+def compile_wanted(spec: RunSpec) -> bool:
+    """``compile``: on, off, or auto (on for at least COMPILE_AUTO_MIN_STEPS RL steps)."""
+    if spec.compile != "auto":
+        return spec.compile == "on"
+    schedule = build_schedule(spec)
+    steps = sum(p.amount for p in schedule if isinstance(p, Train) and p.unit == "env_steps")
+    return steps >= COMPILE_AUTO_MIN_STEPS
 
 
 def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:

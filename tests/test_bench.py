@@ -43,6 +43,18 @@ def test_bench_update_engine_and_bare_loop_on_the_paper_maze_update(cli):
         assert row[k] > 0
     ratio = row["engine_updates_per_s"] / row["bare_updates_per_s"]
     assert row["engine_vs_bare"] == round(ratio, 3)
+    assert row["engine_compiled"] is False  # auto: a 300-episode maze run is not compiled
+    assert "engine_eager_updates_per_s" not in row
+
+
+def test_bench_update_compiled_engine_is_timed_beside_its_eager_update(cli):
+    args = ("--env", "maze8", "--compile", "on", "--updates", "2", "--rounds", "1", "--json")
+    r = cli("bench", "update", *args)
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.output.strip().splitlines()[-1])
+    assert row["engine_compiled"] is True
+    ratio = row["engine_updates_per_s"] / row["engine_eager_updates_per_s"]
+    assert row["compiled_vs_eager"] == round(ratio, 3)
 
 
 def test_bench_throughput_maze_counts_steps_after_learning_starts(cli):
@@ -51,6 +63,16 @@ def test_bench_throughput_maze_counts_steps_after_learning_starts(cli):
     row = json.loads(r.output.strip().splitlines()[-1])
     assert row["env_steps"] == 120 and row["learning_starts"] == 50 and row["train_every"] == 1
     assert row["sps_after_learning_starts"] > 0
+    # the replay holds 50 complete transitions after the 51st step (the newest one is
+    # complete when the next step comes, or the episode ends): the first update is there
+    assert row["first_update_at_step"] == 51
+    assert row["compiled"] is False and row["first_update_s"] > 0
+
+
+def test_bench_bad_compile_mode_is_a_usage_error(cli):
+    r = cli("bench", "throughput", "--env", "maze8", "--compile", "yes")
+    assert r.exit_code == 2
+    assert "--compile yes" in r.output and "auto, on, off" in r.output
 
 
 def test_bench_steps_below_learning_starts_is_a_usage_error(cli):

@@ -18,7 +18,9 @@ import torch
 
 from practicecli.bench import _BareUpdate
 from practicecli.config import resolve
-from practicecli.engine import Engine
+from practicecli.engine import Engine, NullReporter
+from practicecli.errors import RunFailure
+from practicecli.networks import set_frozen
 from practicecli.replay import Batch
 
 CPU = torch.device("cpu")
@@ -143,3 +145,64 @@ def test_bf16_update_tracks_fp32_within_tolerance():
     assert l16 == pytest.approx(l32, rel=5e-2)
     # the weights stay fp32 under autocast: only the matmuls ran in bf16
     assert all(p.dtype == torch.float32 for p in e16.q_net.parameters())
+
+
+def test_compiled_update_equals_the_eager_one_and_honours_a_freeze():
+    """compile=on: the same losses and weights as eager, to float tolerance (inductor
+    fuses the pixel scaling, ReLUs, loss and RMSprop, so only the order of float
+    operations differs); freezing the convolutions recompiles, and they stay put."""
+    eager, comp = _engine("maze8", compile="off"), _engine("maze8", compile="on")
+    comp.q_net.load_state_dict(eager.q_net.state_dict())
+    init = [p.detach().clone() for p in eager.q_net.parameters()]
+    for i, b in enumerate(_batches(eager, 3, seed=5)):
+        if i == 2:  # a Freeze phase between spells of RL
+            for e in (eager, comp):
+                set_frozen(e.q_net, ("conv1", "conv2", "conv3"))
+            frozen = comp.q_net.torso.conv2.weight.detach().clone()
+        l_eager, l_comp = float(eager.dqn_update(b)), float(comp.dqn_update(b))
+        assert l_comp == pytest.approx(l_eager, rel=1e-5, abs=1e-7)
+    assert torch.equal(comp.q_net.torso.conv2.weight, frozen)
+    pairs = zip(eager.q_net.parameters(), comp.q_net.parameters(), init, strict=True)
+    for p_e, p_c, p0 in pairs:  # what the three updates moved, layer by layer
+        moved_e, moved_c = (p_e - p0).detach(), (p_c - p0).detach()
+        assert float(moved_e.norm()) > 0
+        assert _rel(moved_c, moved_e) < 1e-4  # measured: at most 8e-6 (fc)
+    assert comp.counters.rl_updates == eager.counters.rl_updates == 3
+
+
+def test_compile_auto_means_long_rl_runs_only():
+    assert _engine("breakout").compile_wanted()  # Table 5.2: 5,000,000 RL steps
+    assert not _engine("maze8").compile_wanted()  # 300 episodes: compiling would not pay
+    smoke = resolve("breakout", "base", "smoke", {})
+    assert not Engine(smoke, 0, NOWHERE, CPU).compile_wanted()  # 400 steps
+    assert _engine("maze8", compile="on").compile_wanted()
+    assert not _engine("breakout", compile="off").compile_wanted()
+
+
+def test_without_a_cxx_compiler_auto_runs_eagerly_and_on_fails(monkeypatch):
+    """A real inductor failure (no C++ compiler): compile=auto notes it and gives the
+    eager update's loss; compile=on fails the run with the reason in one line."""
+    import torch._inductor.config as inductor_config
+
+    monkeypatch.setattr(inductor_config, "fx_graph_cache", False)
+    monkeypatch.setattr(inductor_config.cpp, "cxx", ("/nonexistent-cxx",))
+    notes: list[str] = []
+
+    class Notes(NullReporter):
+        def note(self, message: str) -> None:
+            notes.append(message)
+
+    eager = _engine("breakout", compile="off")
+    spec = resolve("breakout", "base", "paper", {"dqn.replay_capacity": "1000"})
+    auto = Engine(spec, 0, NOWHERE, CPU, Notes())  # auto: 5,000,000 RL steps, compiled
+    b = _batches(eager, 1)[0]
+    assert float(auto.dqn_update(b)) == pytest.approx(float(eager.dqn_update(b)), rel=1e-6)
+    assert len(notes) == 1 and "No working C++ compiler" in notes[0]
+    assert auto._update_fns == (auto._td_loss, auto.rl_opt.step)  # eager from now on
+    for p_auto, p_eager in zip(auto.q_net.parameters(), eager.q_net.parameters(), strict=True):
+        assert torch.equal(p_auto, p_eager)  # the same eager step, applied once
+    on = _engine("maze8", compile="on")
+    b = _batches(on, 1)[0]
+    with pytest.raises(RunFailure, match=r"^compile=on: torch.compile failed \(InductorError"):
+        on.dqn_update(b)
+    assert on.counters.rl_updates == 0
