@@ -73,8 +73,11 @@ def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path)
     before = listening()
     start = [ray_bin, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}"]
     start += ["--num-cpus=2", "--include-dashboard=false", "--object-store-memory=80000000"]
-    subprocess.run(start, env=env, check=True, capture_output=True, timeout=120)
+    # the dashboard agent's fixed default port (52365) may be taken on a busy machine
+    start += [f"--dashboard-agent-listen-port={free_port()}"]
+    started = subprocess.run(start, env=env, capture_output=True, text=True, timeout=120)
     try:
+        assert started.returncode == 0, (started.stdout + started.stderr)[-3000:]
         opened = listening() - before
         assert any(a.endswith(f"127.0.0.1]:{port}") or a == f"127.0.0.1:{port}" for a in opened)
         assert all(loopback(a) for a in opened), f"Ray listens beyond loopback: {opened}"
