@@ -105,8 +105,9 @@ def _seeds(text: str) -> list[int]:
 
 # Measured on the project's 2-core CPU, fp32 (README, Performance). Env steps:
 # `practice bench throughput` (Breakout 112 steps/s after learning starts with the
-# compiled update, one update per 4 steps; maze8 49 steps/s, one update per step); practice steps: `practice bench
-# practice` (the taken-action slice and fused Adam, maze batch 50, Atari batch 64).
+# compiled update, one update per 4 steps; maze8 49 steps/s, one update per step);
+# practice steps: `practice bench practice` (the taken-action slice and fused Adam,
+# maze batch 50, Atari batch 64).
 SECONDS_PER_ENV_STEP = {
     "maze8": 0.020,
     "maze16": 0.12,

@@ -55,10 +55,10 @@ from practicecli.replay import Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
 
 CHECKPOINT = "_checkpoint.pt"
+CHECKPOINT_PREV = "_checkpoint.prev.pt"
 # compile=auto compiles the DQN update of runs with at least this many RL env steps
 # (Atari quick and paper): about 30 s of compiling here, repaid in about 40,000 steps.
 COMPILE_AUTO_MIN_STEPS = 100_000
-CHECKPOINT_PREV = "_checkpoint.prev.pt"
 
 
 class Reporter(Protocol):
@@ -234,6 +234,7 @@ class Engine:
         self._ep_return = 0.0
         self._ep_length = 0
         self._update_fns: tuple[Any, Any] | None = None  # built at the first update
+        self._compiled = False  # whether _update_fns are torch.compile'd
         self._env_seeded = False
         self._last_ckpt = time.monotonic()
         self._ckpt_position: tuple[int, ...] | None = None
@@ -481,6 +482,7 @@ class Engine:
         loss = self._compiled_or_eager(td_loss, self._td_loss, *args)
         self.rl_opt.zero_grad(set_to_none=True)
         loss.backward()
+        # read again: a failed compile of the loss has just made both eager
         self._compiled_or_eager(self._update_fns[1], self.rl_opt.step)
         self.counters.rl_updates += 1
         return loss.detach()
@@ -515,26 +517,29 @@ class Engine:
         # first convolution's input, the ReLUs and the loss, and RMSprop's updates.
         # Dynamo's caches are keyed on the code, not the engine: clear the previous run's
         # graphs, or a process that runs many runs would reach its recompile limit.
-        torch._dynamo.reset()
+        torch.compiler.reset()
         # Dynamo warns once that it skips the optimizer's profiler annotation: noise.
         logging.getLogger("torch._dynamo.variables.ctx_manager").setLevel(logging.ERROR)
+        self._compiled = True
         return torch.compile(self._td_loss), torch.compile(self.rl_opt.step)
 
     def _compiled_or_eager(self, fn: Any, eager: Any, *args: Any) -> Any:
         """Call ``fn``; where torch.compile cannot build it (no C++ compiler, a platform
         inductor does not support), ``compile=on`` fails the run and ``auto`` goes on
         eagerly. Compilation fails before the graph runs, so nothing is applied twice."""
-        if fn is eager:
+        if not self._compiled:
             return fn(*args)
         try:
             return fn(*args)
         except torch._dynamo.exc.TorchDynamoException as exc:
-            lines = str(exc).strip().splitlines()
-            reason = f"{type(exc).__name__}: {lines[0] if lines else ''}"
+            # BackendCompilerFailed reads "backend='inductor' raised:", then the cause
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            cause = next((ln for ln in lines if not ln.endswith("raised:")), "")
+            reason = f"{type(exc).__name__}: {cause}"
             if self.spec.compile == "on":
                 raise RunFailure(f"compile=on: torch.compile failed ({reason})") from None
             self.reporter.note(f"torch.compile failed ({reason}); the DQN update runs eagerly")
-            self._update_fns = (self._td_loss, self.rl_opt.step)
+            self._update_fns, self._compiled = (self._td_loss, self.rl_opt.step), False
             return eager(*args)
 
     # -- episodes and logs ----------------------------------------------------------

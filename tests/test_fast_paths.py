@@ -179,13 +179,17 @@ def test_compile_auto_means_long_rl_runs_only():
     assert not _engine("breakout", compile="off").compile_wanted()
 
 
-def test_without_a_cxx_compiler_auto_runs_eagerly_and_on_fails(monkeypatch):
+def test_without_a_cxx_compiler_auto_runs_eagerly_and_on_fails():
     """A real inductor failure (no C++ compiler): compile=auto notes it and gives the
     eager update's loss; compile=on fails the run with the reason in one line."""
     import torch._inductor.config as inductor_config
 
-    monkeypatch.setattr(inductor_config, "fx_graph_cache", False)
-    monkeypatch.setattr(inductor_config.cpp, "cxx", ("/nonexistent-cxx",))
+    no_cxx = {"fx_graph_cache": False, "cpp.cxx": ("/nonexistent-cxx",)}
+    with inductor_config.patch(no_cxx):
+        _no_cxx_compiler_checks()
+
+
+def _no_cxx_compiler_checks() -> None:
     notes: list[str] = []
 
     class Notes(NullReporter):
