@@ -268,10 +268,14 @@ class Engine:
         return t if self.channels_first else t.permute(0, 3, 1, 2)
 
     def _to_input(self, obs: np.ndarray) -> torch.Tensor:
-        """uint8 observations -> float (B, C, H, W) in [0, 1], bf16 under --precision bf16
-        (what autocast would cast it to anyway: one pass over the batch instead of two)."""
+        """uint8 observations -> the network's float input (see ``_pixels``)."""
+        return self._pixels(self._nchw_u8(obs))
+
+    def _pixels(self, u8: torch.Tensor) -> torch.Tensor:
+        """uint8 (B, C, H, W) -> float in [0, 1], bf16 under --precision bf16 (what
+        autocast would cast it to anyway: one pass over the batch instead of two)."""
         dtype = torch.bfloat16 if self.spec.precision == "bf16" else torch.float32
-        return self._nchw_u8(obs).to(dtype).div_(255.0)
+        return u8.to(dtype).div_(255.0)
 
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
@@ -469,9 +473,6 @@ class Engine:
 
     def dqn_update(self, batch: Batch) -> torch.Tensor:
         """One DQN gradient step on a minibatch; returns the (detached) loss."""
-        if self._update_fns is None:
-            self._update_fns = self._make_update_fns()
-        td_loss = self._update_fns[0]
         args = (
             self._nchw_u8(batch.obs),
             self._nchw_u8(batch.next_obs),
@@ -479,11 +480,10 @@ class Engine:
             self._to_device(batch.rewards),
             self._to_device(batch.terminated),
         )
-        loss = self._compiled_or_eager(td_loss, self._td_loss, *args)
+        loss = self._update_call(0, *args)  # the TD loss
         self.rl_opt.zero_grad(set_to_none=True)
         loss.backward()
-        # read again: a failed compile of the loss has just made both eager
-        self._compiled_or_eager(self._update_fns[1], self.rl_opt.step)
+        self._update_call(1)  # the RMSprop step
         self.counters.rl_updates += 1
         return loss.detach()
 
@@ -497,8 +497,7 @@ class Engine:
     ) -> torch.Tensor:
         """Huber(Q(s, a), r + γ (1 - terminal) max_a' Q_target(s', a')) on uint8 pixels."""
         d = self.spec.dqn
-        dtype = torch.bfloat16 if self.spec.precision == "bf16" else torch.float32
-        obs, next_obs = obs_u8.to(dtype).div(255.0), next_u8.to(dtype).div(255.0)
+        obs, next_obs = self._pixels(obs_u8), self._pixels(next_u8)
         with torch.no_grad(), self.autocast():
             next_q = self.target_net(next_obs).float()
         y = losses.td_target(rewards, next_q, terminated, d.gamma)
@@ -523,14 +522,17 @@ class Engine:
         self._compiled = True
         return torch.compile(self._td_loss), torch.compile(self.rl_opt.step)
 
-    def _compiled_or_eager(self, fn: Any, eager: Any, *args: Any) -> Any:
-        """Call ``fn``; where torch.compile cannot build it (no C++ compiler, a platform
-        inductor does not support), ``compile=on`` fails the run and ``auto`` goes on
-        eagerly. Compilation fails before the graph runs, so nothing is applied twice."""
+    def _update_call(self, which: int, *args: Any) -> Any:
+        """Call the update's loss (0) or step (1), building both at the first update.
+        Where torch.compile cannot build them (no C++ compiler, a platform inductor does
+        not support), ``compile=on`` fails the run and ``auto`` goes on eagerly.
+        Compilation fails before the graph runs, so nothing is applied twice."""
+        if self._update_fns is None:
+            self._update_fns = self._make_update_fns()
         if not self._compiled:
-            return fn(*args)
+            return self._update_fns[which](*args)
         try:
-            return fn(*args)
+            return self._update_fns[which](*args)
         except torch._dynamo.exc.TorchDynamoException as exc:
             # BackendCompilerFailed reads "backend='inductor' raised:", then the cause
             lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
@@ -540,7 +542,7 @@ class Engine:
                 raise RunFailure(f"compile=on: torch.compile failed ({reason})") from None
             self.reporter.note(f"torch.compile failed ({reason}); the DQN update runs eagerly")
             self._update_fns, self._compiled = (self._td_loss, self.rl_opt.step), False
-            return eager(*args)
+            return self._update_fns[which](*args)
 
     # -- episodes and logs ----------------------------------------------------------
     def _reset_env(self) -> np.ndarray:
