@@ -309,8 +309,14 @@ def run(
     ] = False,
     executor: Annotated[str, typer.Option("--executor", help="local (default) or ray.")] = "local",
     workers: Annotated[
-        str, typer.Option("--workers", help="local: runs in N processes at once, or auto.")
-    ] = "1",
+        str,
+        typer.Option(
+            "--workers",
+            envvar="PRACTICE_WORKERS",
+            help="local: runs in N processes at once; auto: one per core for maze runs, "
+            "one per 4 cores with Atari, one per GPU.",
+        ),
+    ] = "auto",
     threads_per_run: Annotated[
         int | None,
         typer.Option("--threads-per-run", help="torch threads per run (default: cores/workers)."),
@@ -347,7 +353,10 @@ def run(
     if dry_run:
         _print_plan(plan, results)
         return
-    opts = _executor_options(executor, workers, threads_per_run, address, cpus, gpus, wait, device)
+    todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
+    opts = _executor_options(
+        executor, workers, threads_per_run, address, cpus, gpus, wait, device, todo
+    )
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
     results.ensure_writable()
@@ -439,6 +448,7 @@ def _executor_options(
     gpus: float,
     wait: bool,
     device: str,
+    todo: list[RunSpec],
 ) -> Any:
     from practicecli import executors
 
@@ -446,8 +456,8 @@ def _executor_options(
         raise UsageError(
             f"--executor {executor}: unknown (valid: {', '.join(executors.EXECUTORS)})"
         )
-    n = executors.parse_workers(workers, device)
-    if executor == "ray" and workers != "1":
+    n = executors.parse_workers(workers, device, todo)
+    if executor == "ray" and workers not in ("1", "auto"):
         raise UsageError(f"--workers {workers}: local only (Ray places runs by --cpus-per-run)")
     if executor == "local" and address is not None:
         raise UsageError(f"--address {address}: only with --executor ray")
@@ -467,6 +477,13 @@ def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
         e = spec.env
         if e.id in MAZE_ENVS and (e.map_file is not None or e.layout_seed is not None):
             choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
+
+
+def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
+    if not results.runs.is_dir():
+        return False
+    m = results.read_manifest(results.run_dir(spec, seed))
+    return m is not None and m.get("status") == "done"
 
 
 def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -47,18 +48,33 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def auto_workers(device: str) -> int:
-    """One worker per GPU; on a CPU one per 4 cores (1 on this project's 2 cores)."""
+def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
+    """How many runs go at once under ``--workers auto`` (the default).
+
+    One worker per GPU. On a CPU, maze runs go one per core with one torch thread each:
+    their small convolutions (batches of 50 frames of 80x80 or 160x160) do not scale
+    across threads, and on this project's 2 cores two 1-thread runs side by side made
+    1.5x the env steps of one 2-thread run (48 against 31.6 per second, ``practice bench
+    throughput --env maze8`` under ``OMP_NUM_THREADS``). A plan with an Atari run keeps
+    one worker per 4 cores (a paper run holds a 7 GB replay). Never more workers than
+    ``specs``, the runs still to do: a lone run gets every core.
+    """
     import torch
 
+    from practicecli.config import MAZE_ENVS
+
     if device != "cpu" and torch.cuda.is_available():
-        return torch.cuda.device_count()
-    return max(1, cores() // 4)
+        n = torch.cuda.device_count()
+    elif specs and all(s.env.id in MAZE_ENVS for s in specs):
+        n = cores()
+    else:
+        n = max(1, cores() // 4)
+    return max(1, min(n, len(specs))) if specs else n
 
 
-def parse_workers(text: str, device: str) -> int:
+def parse_workers(text: str, device: str, specs: Sequence[RunSpec] = ()) -> int:
     if text == "auto":
-        return auto_workers(device)
+        return auto_workers(device, specs)
     return positive_int("--workers", text, "a positive whole number or auto")
 
 
@@ -140,12 +156,37 @@ def _init_local_worker(queue: Any) -> None:
     global _WORKER_QUEUE
     _WORKER_QUEUE = queue
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    global _DRIVER
+    _DRIVER = os.getppid()
+    threading.Thread(target=_exit_with_driver, daemon=True).start()
+
+
+_DRIVER: int | None = None
+
+
+def _orphaned() -> bool:
+    return _DRIVER is not None and os.getppid() != _DRIVER
+
+
+def _exit_with_driver() -> None:
+    """A driver killed outright (SIGKILL, OOM) cannot tell its workers; each notices it
+    is orphaned within a second and sends itself SIGTERM once: a run in progress
+    checkpoints and stops (then ``_local_task`` exits the process), an idle worker dies."""
+    import signal
+
+    while not _orphaned():
+        time.sleep(1.0)
+    os.kill(os.getpid(), signal.SIGTERM)
 
 
 def _local_task(
     spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool
 ) -> Any:
-    return _run_in_worker(spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE)
+    try:
+        return _run_in_worker(spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE)
+    finally:
+        if _orphaned():  # nobody is left to take the result or give more work
+            os._exit(1)
 
 
 # -- the driver --------------------------------------------------------------------------

@@ -7,6 +7,10 @@ import torch
 
 # Two cores: keep tests from oversubscribing them.
 torch.set_num_threads(min(2, os.cpu_count() or 1))
+# `practice run` runs in this process unless a test asks for workers (`--workers auto`,
+# the default, would start one process per core for maze plans); tests/test_executors.py
+# tests the default.
+os.environ.setdefault("PRACTICE_WORKERS", "1")
 
 
 @pytest.fixture

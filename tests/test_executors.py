@@ -57,6 +57,82 @@ def test_two_local_workers_give_the_rows_of_one(one_worker, tmp_path):
         assert json.loads(m.read_text())["torch_threads"] == 1
 
 
+def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(monkeypatch):
+    from practicecli import executors
+    from practicecli.config import resolve
+
+    maze = resolve("maze8", "base", "smoke")
+    atari = resolve("breakout", "base", "smoke")
+    monkeypatch.setattr(executors, "cores", lambda: 8)
+    assert executors.auto_workers("cpu", [maze] * 5) == 5
+    assert executors.auto_workers("cpu", [maze] * 20) == 8
+    assert executors.auto_workers("cpu", [maze] * 19 + [atari]) == 2  # one per 4 cores
+    assert executors.auto_workers("cpu", [maze]) == 1  # a lone run: in this process
+    monkeypatch.setattr(executors, "cores", lambda: 2)
+    assert executors.auto_workers("cpu", [maze] * 10) == 2
+    assert executors.auto_workers("cpu", [atari] * 10) == 1
+    opts = executors.Options(workers=2)
+    assert executors.threads_per_run(opts) == 1
+
+
+def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worker, tmp_path):
+    """No --workers: `auto` on this machine's cores (one run per core, 1 thread each);
+    the rows equal the one-process reference, which also used one thread."""
+    root = tmp_path / "R"
+    env = {k: v for k, v in os.environ.items() if k != "PRACTICE_WORKERS"}
+    cmd = [sys.executable, "-m", "practicecli", "run", *BASE, "--results-dir", str(root)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert_same(one_worker, root)
+    manifests = root.glob("runs/*/_manifest.json")
+    threads = {json.loads(m.read_text())["torch_threads"] for m in manifests}
+    assert threads == {1}  # in this process it would have been every core
+
+
+def test_workers_of_a_killed_driver_checkpoint_and_exit(tmp_path):
+    """SIGKILL the driver of two workers mid-run: each worker sees it is orphaned,
+    checkpoints its run and exits (no process left holding a lock); the rerun resumes."""
+    import signal
+
+    from practicecli.store import RunLock
+
+    root = tmp_path / "R"
+    args = [*BASE, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=60"]
+    cmd = [sys.executable, "-m", "practicecli", "run", *map(str, args)]
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = root / "runs"
+    deadline = time.monotonic() + 120
+    holders: list[int] = []
+    while time.monotonic() < deadline and len(holders) < 2:
+        time.sleep(0.5)
+        dirs = sorted(runs.glob("maze8-*")) if runs.is_dir() else []
+        found = [RunLock(d).holder() for d in dirs]
+        holders = [h["pid"] for h in found if h and "pid" in h]
+    assert len(holders) == 2, "both runs should be going"
+    time.sleep(3)  # well into training
+    driver.send_signal(signal.SIGKILL)
+    driver.wait()
+    deadline = time.monotonic() + 60
+    alive = set(holders)
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.5)
+        for pid in list(alive):
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                alive.discard(pid)
+    assert not alive, f"workers {sorted(alive)} outlived their driver"
+    for d in runs.glob("maze8-*"):
+        m = json.loads((d / "_manifest.json").read_text())
+        assert m["status"] in ("interrupted", "done"), m["status"]
+        assert RunLock(d).holder() is None
+    r = practice("run", *args)
+    assert r.returncode == 0, r.stderr
+    for d in runs.glob("maze8-*"):
+        assert json.loads((d / "_manifest.json").read_text())["status"] == "done"
+        assert len(pd.read_parquet(d / "episodes.parquet")) == 60
+
+
 def free_port() -> int:
     import socket
 
