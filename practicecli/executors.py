@@ -13,8 +13,10 @@ which the driver draws with the same progress bars as an in-process run.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -150,13 +152,14 @@ _WORKER_QUEUE: Any = None
 
 
 def _init_local_worker(queue: Any) -> None:
-    """An idle worker ignores Ctrl-C (the driver decides); a run records it and checkpoints."""
-    import signal
-
-    global _WORKER_QUEUE
+    """A worker leaves the terminal's process group: a Ctrl-C reaches the driver only,
+    which passes each signal on once (so a run sees one signal per Ctrl-C, and a second
+    Ctrl-C stops it at once, as in one process). An idle worker ignores SIGINT."""
+    global _WORKER_QUEUE, _DRIVER
     _WORKER_QUEUE = queue
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    global _DRIVER
+    if hasattr(os, "setpgrp"):
+        os.setpgrp()
     _DRIVER = os.getppid()
     threading.Thread(target=_exit_with_driver, daemon=True).start()
 
@@ -172,7 +175,6 @@ def _exit_with_driver() -> None:
     """A driver killed outright (SIGKILL, OOM) cannot tell its workers; each notices it
     is orphaned within a second and sends itself SIGTERM once: a run in progress
     checkpoints and stops (then ``_local_task`` exits the process), an idle worker dies."""
-    import signal
 
     while not _orphaned():
         time.sleep(1.0)
@@ -254,41 +256,47 @@ def _collect(
 ) -> None:
     """Wait for the futures, polling worker events; runs already going finish (or
     checkpoint) even after another failed, and the first error is raised at the end.
-    On SIGINT/SIGTERM the runs not yet
-    started are cancelled and the signal is passed to every worker (a terminal's Ctrl-C
-    reaches them anyway; a `kill` of the driver would not), so each running run
-    checkpoints and stops."""
-    import signal
-
+    On SIGINT/SIGTERM the runs not yet started are cancelled and the signal is passed to
+    every worker (they are not in the terminal's process group), so each running run
+    checkpoints and stops; a second signal is passed on too, and stops them at once."""
     pending = set(started)
     error: PracticeError | None = None
     forwarded = False
-    while pending:
-        finished, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-        poll()
-        signum = interrupts.pending()
-        if signum is not None and not forwarded:
-            forwarded = True
-            for fut in pending:
-                fut.cancel()
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                if proc.is_alive() and signum != signal.SIGINT:
+
+    def forward(signum: int) -> None:
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive():
+                with contextlib.suppress(ProcessLookupError):
                     os.kill(proc.pid, signum)
-            pending = {f for f in pending if not f.cancelled()}
-        for fut in finished:
-            spec, seed, t0 = started[fut]
-            try:
-                result = fut.result()
-            except PracticeError as exc:
-                error = error or exc
-                continue
-            except cf.process.BrokenProcessPool:
-                error = error or RunFailure(
-                    f"a worker process died while running {label_of(spec, seed)}; "
-                    "rerun the same command to resume from its last checkpoint"
-                )
-                continue
-            done(spec, seed, result, time.monotonic() - t0)
+
+    try:
+        while pending:
+            finished, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+            poll()
+            signum = interrupts.pending()
+            if signum is not None and not forwarded:
+                forwarded = True
+                for fut in pending:
+                    fut.cancel()
+                forward(signum)
+                pending = {f for f in pending if not f.cancelled()}
+            for fut in finished:
+                spec, seed, t0 = started[fut]
+                try:
+                    result = fut.result()
+                except PracticeError as exc:
+                    error = error or exc
+                    continue
+                except cf.process.BrokenProcessPool:
+                    error = error or RunFailure(
+                        f"a worker process died while running {label_of(spec, seed)}; "
+                        "rerun the same command to resume from its last checkpoint"
+                    )
+                    continue
+                done(spec, seed, result, time.monotonic() - t0)
+    except KeyboardInterrupt:  # a second signal: the workers stop now too
+        forward(signal.SIGINT)
+        raise
     if error is not None:
         raise error
     signum = interrupts.pending()

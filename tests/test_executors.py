@@ -48,15 +48,6 @@ def one_worker(tmp_path_factory):
     return root
 
 
-def test_two_local_workers_give_the_rows_of_one(one_worker, tmp_path):
-    root = tmp_path / "R"
-    r = practice("run", *BASE, "--results-dir", root, "--workers", 2, "--threads-per-run", 1)
-    assert r.returncode == 0, r.stderr
-    assert_same(one_worker, root)
-    for m in root.glob("runs/*/_manifest.json"):
-        assert json.loads(m.read_text())["torch_threads"] == 1
-
-
 def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(monkeypatch):
     from practicecli import executors
     from practicecli.config import resolve
@@ -76,8 +67,8 @@ def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(m
 
 
 def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worker, tmp_path):
-    """No --workers: `auto` on this machine's cores (one run per core, 1 thread each);
-    the rows equal the one-process reference, which also used one thread."""
+    """No --workers: `auto`, two worker processes on this project's 2 cores, one thread
+    each; the rows equal the one-process reference's, which also used one thread."""
     root = tmp_path / "R"
     env = {k: v for k, v in os.environ.items() if k != "PRACTICE_WORKERS"}
     cmd = [sys.executable, "-m", "practicecli", "run", *BASE, "--results-dir", str(root)]
@@ -89,29 +80,34 @@ def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worke
     assert threads == {1}  # in this process it would have been every core
 
 
-def test_workers_of_a_killed_driver_checkpoint_and_exit(tmp_path):
-    """SIGKILL the driver of two workers mid-run: each worker sees it is orphaned,
-    checkpoints its run and exits (no process left holding a lock); the rerun resumes."""
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGKILL"])
+def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(sig, tmp_path):
+    """`kill -INT` of the driver (not of its process group) is passed on to the workers;
+    after a SIGKILL of the driver each worker sees it is orphaned. Either way every run
+    checkpoints and its worker exits, no lock is left held, and the rerun finishes."""
     import signal
 
     from practicecli.store import RunLock
 
     root = tmp_path / "R"
-    args = [*BASE, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=60"]
+    args = [*BASE, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=20"]
     cmd = [sys.executable, "-m", "practicecli", "run", *map(str, args)]
-    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     runs = root / "runs"
     deadline = time.monotonic() + 120
     holders: list[int] = []
     while time.monotonic() < deadline and len(holders) < 2:
         time.sleep(0.5)
-        dirs = sorted(runs.glob("maze8-*")) if runs.is_dir() else []
-        found = [RunLock(d).holder() for d in dirs]
+        found = [RunLock(d).holder() for d in sorted(runs.glob("maze8-*"))]
         holders = [h["pid"] for h in found if h and "pid" in h]
     assert len(holders) == 2, "both runs should be going"
-    time.sleep(3)  # well into training
-    driver.send_signal(signal.SIGKILL)
-    driver.wait()
+    assert driver.pid not in holders  # the runs are in the workers
+    time.sleep(2)  # into training (each run has about 30 s to go)
+    driver.send_signal(getattr(signal, sig))
+    _, stderr = driver.communicate(timeout=120)
+    if sig == "SIGINT":
+        assert driver.returncode == 130, stderr
+        assert "interrupted by SIGINT" in stderr
     deadline = time.monotonic() + 60
     alive = set(holders)
     while alive and time.monotonic() < deadline:
@@ -122,15 +118,17 @@ def test_workers_of_a_killed_driver_checkpoint_and_exit(tmp_path):
             except ProcessLookupError:
                 alive.discard(pid)
     assert not alive, f"workers {sorted(alive)} outlived their driver"
+    states = []
     for d in runs.glob("maze8-*"):
-        m = json.loads((d / "_manifest.json").read_text())
-        assert m["status"] in ("interrupted", "done"), m["status"]
+        states.append(json.loads((d / "_manifest.json").read_text())["status"])
         assert RunLock(d).holder() is None
+    assert states == ["interrupted", "interrupted"], states
     r = practice("run", *args)
     assert r.returncode == 0, r.stderr
+    assert r.stderr.count("resuming maze8-base-") == 2, r.stderr
     for d in runs.glob("maze8-*"):
         assert json.loads((d / "_manifest.json").read_text())["status"] == "done"
-        assert len(pd.read_parquet(d / "episodes.parquet")) == 60
+        assert len(pd.read_parquet(d / "episodes.parquet")) == 20
 
 
 def free_port() -> int:
