@@ -105,11 +105,12 @@ def _seeds(text: str) -> list[int]:
 
 # Measured on the project's 2-core CPU, fp32 (README, Performance). Env steps:
 # `practice bench throughput` (Breakout 112 steps/s after learning starts with the
-# compiled update, one update per 4 steps; maze8 49 steps/s, one update per step);
+# compiled update, one update per 4 steps; maze8 31.6 steps/s on 2026-12-15, 49 on a
+# faster day, one update per step);
 # practice steps: `practice bench practice` (the taken-action slice and fused Adam,
 # maze batch 50, Atari batch 64).
 SECONDS_PER_ENV_STEP = {
-    "maze8": 0.020,
+    "maze8": 0.030,
     "maze16": 0.12,
     "pong": 0.0089,
     "breakout": 0.0089,
@@ -122,8 +123,18 @@ SECONDS_PER_PRACTICE_STEP = {
     "breakout": 0.137,
     "freeway": 0.111,
 }
-# Average episode length over a paper run (maze8: measured, seed 0, 10,941 steps / 300).
-STEPS_PER_EPISODE = {"maze8": 36, "maze16": 120}
+# Average episode length of a run, by environment and episode cap, over the 5 seeds
+# measured (a seed that never learns walks every episode to the cap, so the mean, not
+# the best seed, is the expected cost): maze8 paper (cap 500) 32,841 steps / 300
+# episodes; maze8 quick (cap 150) 8,259 / 100 (base and one-step, 2026-12-15). maze16
+# is not measured (a guess). Other caps: min(cap, the paper value).
+STEPS_PER_EPISODE = {("maze8", 500): 109, ("maze8", 150): 83, ("maze16", 500): 120}
+PAPER_CAP = 500
+
+
+def _steps_per_episode(env: str, cap: int) -> int:
+    known = STEPS_PER_EPISODE.get((env, cap))
+    return known if known is not None else min(cap, STEPS_PER_EPISODE[(env, PAPER_CAP)])
 
 
 def estimate_seconds(spec: RunSpec) -> float | None:
@@ -133,7 +144,7 @@ def estimate_seconds(spec: RunSpec) -> float | None:
         return None
     s = spec.schedule
     if s.budget_unit == "episodes":
-        steps = s.rl_budget * min(STEPS_PER_EPISODE[env], spec.env.max_episode_steps)
+        steps = s.rl_budget * _steps_per_episode(env, spec.env.max_episode_steps)
     else:  # Atari: no updates (and almost no forward passes) before learning starts
         steps = max(0, s.rl_budget - spec.dqn.learning_starts) + spec.dqn.learning_starts // 20
     practice = 0
@@ -350,13 +361,13 @@ def run(
     plan = plan_runs(targets, profile, overrides, seed_list, method, env)
     _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
-    if dry_run:
-        _print_plan(plan, results)
-        return
     todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
     opts = _executor_options(
         executor, workers, threads_per_run, address, cpus, gpus, wait, device, todo
     )
+    if dry_run:
+        _print_plan(plan, results, opts.workers if opts.executor == "local" else 1)
+        return
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
     results.ensure_writable()
@@ -486,7 +497,12 @@ def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
     return m is not None and m.get("status") == "done"
 
 
-def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store) -> None:
+# A 1-thread maze run in one of two workers on 2 cores made 24 env steps/s, a 2-thread
+# run alone 31.6 (README, Running on a cluster): each worker at 0.76 of the estimates.
+WORKER_EFFICIENCY = 0.76
+
+
+def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: int) -> None:
     table = Table(title="Plan (dry run)")
     for col in ("run", "seed", "config", "state", "est. time"):
         table.add_column(col)
@@ -500,7 +516,11 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store) -> None:
             f"{spec.env.id}/{spec.method}", str(seed), spec.config_hash, state, _fmt_duration(est)
         )
     out.print(table)
-    out.print(f"{len(plan)} runs, estimated {_fmt_duration(total)} on a 2-core CPU")
+    line = f"{len(plan)} runs, estimated {_fmt_duration(total)} one after another on a 2-core CPU"
+    if workers > 1:
+        wall = total / (workers * WORKER_EFFICIENCY)
+        line += f"; {workers} at once (--workers): about {_fmt_duration(wall)}"
+    out.print(line)
 
 
 # -- plot / compare / aggregate / report ----------------------------------------------------------
