@@ -57,7 +57,9 @@ def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
     their small convolutions (batches of 50 frames of 80x80 or 160x160) do not scale
     across threads, and on this project's 2 cores two 1-thread runs side by side made
     1.5x the env steps of one 2-thread run (48 against 31.6 per second, ``practice bench
-    throughput --env maze8`` under ``OMP_NUM_THREADS``). A plan with an Atari run keeps
+    throughput --env maze8`` under ``OMP_NUM_THREADS``); practice steps gain less (5.4
+    per second in each of two 1-thread workers, 11.4 in one 2-thread run). A plan with
+    an Atari run keeps
     one worker per 4 cores (a paper run holds a 7 GB replay). Never more workers than
     ``specs``, the runs still to do: a lone run gets every core.
     """
@@ -151,12 +153,12 @@ def _run_in_worker(
 _WORKER_QUEUE: Any = None
 
 
-def _init_local_worker(queue: Any) -> None:
+def _init_local_worker(queue: Any, stop: Any) -> None:
     """A worker leaves the terminal's process group: a Ctrl-C reaches the driver only,
     which passes each signal on once (so a run sees one signal per Ctrl-C, and a second
     Ctrl-C stops it at once, as in one process). An idle worker ignores SIGINT."""
-    global _WORKER_QUEUE, _DRIVER
-    _WORKER_QUEUE = queue
+    global _WORKER_QUEUE, _DRIVER, _STOP
+    _WORKER_QUEUE, _STOP = queue, stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(os, "setpgrp"):
         os.setpgrp()
@@ -165,6 +167,7 @@ def _init_local_worker(queue: Any) -> None:
 
 
 _DRIVER: int | None = None
+_STOP: Any = None  # set by the driver on SIGINT/SIGTERM: start no further run
 
 
 def _orphaned() -> bool:
@@ -184,6 +187,10 @@ def _exit_with_driver() -> None:
 def _local_task(
     spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool
 ) -> Any:
+    if _STOP is not None and _STOP.is_set():
+        # The pool hands a worker one job ahead, which the driver cannot cancel: a job
+        # that had not started when the signal came is not started now.
+        return None
     try:
         return _run_in_worker(spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE)
     finally:
@@ -232,19 +239,19 @@ def _execute_pool(
     done: Done,
 ) -> None:
     ctx = multiprocessing.get_context("spawn")
-    queue = ctx.Queue()
+    queue, stop = ctx.Queue(), ctx.Event()
     threads = threads_per_run(options)
     started: dict[cf.Future[Any], tuple[RunSpec, int, float]] = {}
     with cf.ProcessPoolExecutor(
         max_workers=options.workers,
         mp_context=ctx,
         initializer=_init_local_worker,
-        initargs=(queue,),
+        initargs=(queue, stop),
     ) as pool:
         for spec, seed in jobs:
             args = (to_dict(spec), seed, str(root), device, threads, options.wait)
             started[pool.submit(_local_task, *args)] = (spec, seed, time.monotonic())
-        _collect(started, lambda: _drain(queue, dispatch), done, pool)
+        _collect(started, lambda: _drain(queue, dispatch), done, pool, stop)
         _drain(queue, dispatch)
 
 
@@ -253,6 +260,7 @@ def _collect(
     poll: Callable[[], None],
     done: Done,
     pool: cf.ProcessPoolExecutor,
+    stop: Any,
 ) -> None:
     """Wait for the futures, polling worker events; runs already going finish (or
     checkpoint) even after another failed, and the first error is raised at the end.
@@ -276,6 +284,7 @@ def _collect(
             signum = interrupts.pending()
             if signum is not None and not forwarded:
                 forwarded = True
+                stop.set()
                 for fut in pending:
                     fut.cancel()
                 forward(signum)
@@ -284,6 +293,8 @@ def _collect(
                 spec, seed, t0 = started[fut]
                 try:
                     result = fut.result()
+                    if result is None:  # not started: the driver was signalled first
+                        continue
                 except PracticeError as exc:
                     error = error or exc
                     continue

@@ -132,9 +132,8 @@ def test_everything_from_smoke_runs(cli, tmp_path):
     """`run all` (2 seeds, smoke), then `aggregate all`, `plot all` and `report`: every
     figure and table, the aggregate files, and seven verdicts."""
     res = str(tmp_path / "r")
-    r = cli(
-        "run", "all", "--seeds", "2", "--profile", "smoke", "--device", "cpu", "--results-dir", res
-    )
+    run = ["run", "all", "--seeds", "2", "--profile", "smoke", "--device", "cpu"]
+    r = cli(*run, "--results-dir", res, "--workers", 2)  # both cores: 1 thread per run
     assert r.exit_code == 0, r.output
     df = pd.read_parquet(tmp_path / "r" / "runs")
     atari = ["fig5.6", "fig5.7", "fig5.8", "fig5.9", "fig5.11", "fig5.12", "fig5.13"]

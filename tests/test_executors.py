@@ -80,20 +80,15 @@ def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worke
     assert threads == {1}  # in this process it would have been every core
 
 
-@pytest.mark.parametrize("sig", ["SIGINT", "SIGKILL"])
-def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(sig, tmp_path):
-    """`kill -INT` of the driver (not of its process group) is passed on to the workers;
-    after a SIGKILL of the driver each worker sees it is orphaned. Either way every run
-    checkpoints and its worker exits, no lock is left held, and the rerun finishes."""
+def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None:
+    """Start `practice run ARGS` with two workers, signal the driver alone once both runs
+    are training, and check every worker exits with its run checkpointed."""
     import signal
 
     from practicecli.store import RunLock
 
-    root = tmp_path / "R"
-    args = [*BASE, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=20"]
     cmd = [sys.executable, "-m", "practicecli", "run", *map(str, args)]
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    runs = root / "runs"
     deadline = time.monotonic() + 120
     holders: list[int] = []
     while time.monotonic() < deadline and len(holders) < 2:
@@ -117,16 +112,32 @@ def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(sig, tmp
                 os.kill(pid, 0)
             except ProcessLookupError:
                 alive.discard(pid)
-    assert not alive, f"workers {sorted(alive)} outlived their driver"
-    states = []
+    assert not alive, f"{sig}: workers {sorted(alive)} outlived their driver"
     for d in runs.glob("maze8-*"):
-        states.append(json.loads((d / "_manifest.json").read_text())["status"])
+        manifest = json.loads((d / "_manifest.json").read_text())
+        assert manifest["status"] == "interrupted", (sig, manifest["status"])
+        # SIGINT is passed on as it came; an orphaned worker sends itself SIGTERM
+        expected = "SIGINT" if sig == "SIGINT" else "SIGTERM"
+        assert str(manifest["error"]).startswith(f"{expected} at "), manifest["error"]
         assert RunLock(d).holder() is None
-    assert states == ["interrupted", "interrupted"], states
+
+
+def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(tmp_path):
+    """`kill -INT` of the driver (not of its process group) is passed on to the workers;
+    after a SIGKILL of the driver each worker sees it is orphaned. Either way every run
+    checkpoints and its worker exits, no lock is left held; the rerun resumes both."""
+    root = tmp_path / "R"
+    three = [a if a != "2" else "3" for a in BASE]  # seed 2 waits, queued in the pool
+    args = [*three, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=20"]
+    _signal_the_driver_mid_run(args, root / "runs", "SIGINT")
+    _signal_the_driver_mid_run(args, root / "runs", "SIGKILL")  # after resuming once
+    assert len(list((root / "runs").glob("maze8-*"))) == 2  # seed 2 was never started
     r = practice("run", *args)
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("resuming maze8-base-") == 2, r.stderr
-    for d in runs.glob("maze8-*"):
+    runs = sorted((root / "runs").glob("maze8-*"))
+    assert len(runs) == 3
+    for d in runs:
         assert json.loads((d / "_manifest.json").read_text())["status"] == "done"
         assert len(pd.read_parquet(d / "episodes.parquet")) == 20
 
