@@ -490,11 +490,14 @@ def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
             choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
 
 
+def _run_state(results: store.Store, spec: RunSpec, seed: int) -> str:
+    """new, done or resume (anything else with a manifest)."""
+    m = results.read_manifest(results.run_dir(spec, seed)) if results.runs.is_dir() else None
+    return "new" if m is None else ("done" if m.get("status") == "done" else "resume")
+
+
 def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
-    if not results.runs.is_dir():
-        return False
-    m = results.read_manifest(results.run_dir(spec, seed))
-    return m is not None and m.get("status") == "done"
+    return _run_state(results, spec, seed) == "done"
 
 
 # A 1-thread maze run in one of two workers on 2 cores made 24 env steps/s, a 2-thread
@@ -508,8 +511,7 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
         table.add_column(col)
     total = 0.0
     for spec, seed in plan:
-        m = results.read_manifest(results.run_dir(spec, seed)) if results.runs.is_dir() else None
-        state = "new" if m is None else ("skip (done)" if m["status"] == "done" else "resume")
+        state = _run_state(results, spec, seed).replace("done", "skip (done)")
         est = estimate_seconds(spec) if state != "skip (done)" else 0.0
         total += est or 0.0
         table.add_row(

@@ -54,14 +54,14 @@ def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
     """How many runs go at once under ``--workers auto`` (the default).
 
     One worker per GPU. On a CPU, maze runs go one per core with one torch thread each:
-    their small convolutions (batches of 50 frames of 80x80 or 160x160) do not scale
-    across threads, and on this project's 2 cores two 1-thread runs side by side made
-    1.5x the env steps of one 2-thread run (48 against 31.6 per second, ``practice bench
-    throughput --env maze8`` under ``OMP_NUM_THREADS``); practice steps gain less (5.4
-    per second in each of two 1-thread workers, 11.4 in one 2-thread run). A plan with
-    an Atari run keeps
-    one worker per 4 cores (a paper run holds a 7 GB replay). Never more workers than
-    ``specs``, the runs still to do: a lone run gets every core.
+    on this project's 2 cores two 1-thread maze8 runs side by side made 1.5x the env
+    steps of one 2-thread run (48 against 31.6 per second, ``practice bench throughput
+    --env maze8`` under ``OMP_NUM_THREADS``); practice steps gain less (5.4 per second in
+    each of two 1-thread workers, 11.4 in one 2-thread run); maze16 was not measured.
+    No more maze workers than the available memory holds (``maze_run_bytes`` each). A
+    plan with an Atari run keeps one worker per 4 cores (a paper run holds a 7 GB
+    replay). Never more workers than ``specs``, the runs still to do: a lone run gets
+    every core.
     """
     import torch
 
@@ -71,9 +71,36 @@ def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
         n = torch.cuda.device_count()
     elif specs and all(s.env.id in MAZE_ENVS for s in specs):
         n = cores()
+        free = available_memory()
+        if free is not None:
+            n = min(n, max(1, free // max(maze_run_bytes(s) for s in specs)))
     else:
         n = max(1, cores() // 4)
     return max(1, min(n, len(specs))) if specs else n
+
+
+def maze_run_bytes(spec: RunSpec) -> int:
+    """A maze run's memory, roughly: both memories' uint8 observation pairs, the literal
+    practice head as 5 float32 copies (weights, gradient, the kept gradient buffer, two
+    Adam moments) and 1.5 GiB for torch and the conv nets. maze8 one-step: 2.7 GB (a
+    paper one-step worker was seen at 2.6 GB resident); maze16: 6.3 GB."""
+    side = 80 if spec.env.id == "maze8" else 160
+    obs = side * side * 3
+    transitions = spec.dqn.replay_capacity + spec.practice.memory_size
+    head = 512 * 4 * obs  # Linear(512, |A| * prod(state)), |A| = 4
+    return 2 * obs * transitions + 5 * 4 * head + (3 << 29)
+
+
+def available_memory() -> int | None:
+    """MemAvailable from /proc/meminfo (Linux), else None (no memory cap)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
 
 
 def parse_workers(text: str, device: str, specs: Sequence[RunSpec] = ()) -> int:

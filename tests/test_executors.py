@@ -55,6 +55,7 @@ def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(m
     maze = resolve("maze8", "base", "smoke")
     atari = resolve("breakout", "base", "smoke")
     monkeypatch.setattr(executors, "cores", lambda: 8)
+    monkeypatch.setattr(executors, "available_memory", lambda: 1 << 40)  # memory no limit
     assert executors.auto_workers("cpu", [maze] * 5) == 5
     assert executors.auto_workers("cpu", [maze] * 20) == 8
     assert executors.auto_workers("cpu", [maze] * 19 + [atari]) == 2  # one per 4 cores
@@ -64,6 +65,14 @@ def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(m
     assert executors.auto_workers("cpu", [atari] * 10) == 1
     opts = executors.Options(workers=2)
     assert executors.threads_per_run(opts) == 1
+    # memory: maze8 one-step needs 2 * 19,200 * 11,000 + 20 * 39,321,600 + 1.5 GiB
+    one_step = resolve("maze8", "one-step", "paper")
+    assert executors.maze_run_bytes(one_step) == 422_400_000 + 786_432_000 + 1_610_612_736
+    monkeypatch.setattr(executors, "cores", lambda: 8)
+    monkeypatch.setattr(executors, "available_memory", lambda: 8 << 30)  # 8 GiB: 3 fit
+    assert executors.auto_workers("cpu", [one_step] * 5) == 3
+    monkeypatch.setattr(executors, "available_memory", lambda: 1 << 30)  # never below 1
+    assert executors.auto_workers("cpu", [one_step] * 5) == 1
 
 
 def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worker, tmp_path):
