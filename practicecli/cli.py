@@ -370,6 +370,8 @@ def run(
         return
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
+    if opts.address is not None:
+        executors.check_address(opts.address)  # before the progress bars
     results.ensure_writable()
     summary: list[tuple[RunSpec, int, Any, float]] = []
     with (

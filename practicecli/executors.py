@@ -17,6 +17,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -342,6 +343,31 @@ def _collect(
         raise Interrupted(signum, f"interrupted by {interrupts.name(signum)}; rerun to go on")
 
 
+def check_address(address: str) -> None:
+    """A ``host:port`` where nothing listens, in one line: Ray itself retries such an
+    address for minutes, printing only log lines."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not (sep and port.isdigit()):
+        return  # `auto` and the like: Ray finds the cluster itself
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+    except OSError as exc:
+        raise RunFailure(
+            f"--address {address}: nothing answers there ({exc.strerror or exc}); "
+            f"start the cluster first (`ray start --head --port={port}`) or give "
+            "the address `ray start` printed"
+        ) from None
+
+
+def _join_ray(ray: Any, address: str) -> None:
+    check_address(address)
+    try:
+        ray.init(address=address, log_to_driver=False)
+    except Exception as exc:  # a refused authentication token, a Ray version mismatch
+        lines = str(exc).strip().splitlines() or [type(exc).__name__]
+        raise RunFailure(f"--address {address}: cannot join the Ray cluster: {lines[0]}") from None
+
+
 def _execute_ray(
     jobs: Sequence[tuple[RunSpec, int]],
     root: Path,
@@ -365,7 +391,7 @@ def _execute_ray(
     started_here = False
     if not ray.is_initialized():
         if options.address:
-            ray.init(address=options.address, log_to_driver=False)
+            _join_ray(ray, options.address)
         else:  # a private single-machine cluster, on loopback only
             ray.init(
                 num_cpus=cores(),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import subprocess
 import sys
 import time
@@ -19,9 +20,9 @@ import pytest
 BASE = ["fig5.5", "--method", "base", "--seeds", "2", "--profile", "smoke", "--device", "cpu"]
 
 
-def practice(*args: object) -> subprocess.CompletedProcess[str]:
+def practice(*args: object, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     cmd = [sys.executable, "-m", "practicecli", *map(str, args)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
 
 
 def all_rows(root: Path) -> dict[str, pd.DataFrame]:
@@ -160,9 +161,12 @@ def free_port() -> int:
 
 
 def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path):
-    """`ray start --head` on loopback, then `practice run ... --executor ray --address`."""
+    """`ray start --head` on loopback, then `practice run ... --executor ray --address`.
+    Ray 2.61 refuses to start a head without an authentication token (older Ray ignores
+    it): the head and the driver get the same one, as every node of a real cluster must."""
     port = free_port()
-    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+    token = secrets.token_hex(32)  # what `ray get-auth-token --generate` makes
+    env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_TOKEN": token}
     ray_bin = str(Path(sys.executable).with_name("ray"))
     before = listening()
     start = [ray_bin, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}"]
@@ -176,8 +180,13 @@ def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path)
         assert any(a.endswith(f"127.0.0.1]:{port}") or a == f"127.0.0.1:{port}" for a in opened)
         assert all(loopback(a) for a in opened), f"Ray listens beyond loopback: {opened}"
         root = tmp_path / "R"
-        r = practice("run", *BASE, "--results-dir", root, "--executor", "ray",
-                     "--address", f"127.0.0.1:{port}")  # fmt: skip
+        join = ["run", *BASE, "--results-dir", root, "--executor", "ray", "--address"]
+        without = {k: v for k, v in env.items() if k != "RAY_AUTH_TOKEN"}
+        r = practice(*join, f"127.0.0.1:{port}", env=without)
+        assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr[-3000:]
+        assert f"--address 127.0.0.1:{port}: cannot join the Ray cluster" in r.stderr
+        assert not (root / "runs").exists() or not any((root / "runs").iterdir())
+        r = practice(*join, f"127.0.0.1:{port}", env=env)
         assert r.returncode == 0, r.stderr[-3000:]
     finally:
         subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=120)
