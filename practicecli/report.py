@@ -79,12 +79,9 @@ def _fmt(v: float) -> str:
 def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
     fig = experiments.get_figure(claim.figure)
     fr = analysis.load_figure_runs(results, fig, profile)
-    if fr.missing:
-        which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
-        return [
-            f"- **Verdict: inconclusive** (runs missing: {which}; make them with "
-            f"`{analysis.command_for(fig.id, fr.profile)}`)"
-        ]
+    missing = _missing(fig, fr)
+    if missing is not None:
+        return missing
     lines = []
     verdicts = []
     seeds_used = set()
@@ -94,8 +91,9 @@ def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -
         for m in metrics:
             t = m.time_to_threshold
             seeds_used.add(m.seeds)
+            median = "not reached" if math.isinf(t.median) else f"{t.median:.0f} episodes"
             lines.append(
-                f"- {panel.env} {m.method}: {_fmt(t.median)} episodes "
+                f"- {panel.env} {m.method}: median {median} "
                 f"[95% CI {_fmt(t.low)}, {_fmt(t.high)}], {t.reached:.0%} of {m.seeds} seeds "
                 f"reached 0; final return {m.final_mean:.1f} "
                 f"[{m.final_low:.1f}, {m.final_high:.1f}]"
@@ -126,14 +124,7 @@ def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -
                     if not it.low > o.high
                     else "not supported (16x16: iterative slower)"
                 )
-    verdict = "; ".join(verdicts)
-    caveats = []
-    if min(seeds_used) < MIN_SEEDS:
-        caveats.append(f"only {min(seeds_used)} seeds")
-    if fr.profile != "paper":
-        caveats.append(f"shrunk profile `{fr.profile}`")
-    if caveats:
-        verdict = f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
+    verdict = _caveated("; ".join(verdicts), seeds_used, fr.profile)
     lines.append(
         f"- **Verdict: {verdict}** (profile {fr.profile}, {min(seeds_used)} seeds per run)"
     )
@@ -151,14 +142,19 @@ def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | No
 
 
 def _caveated(verdict: str, seeds: set[int], profile: str) -> str:
+    """The verdict the numbers give, made inconclusive by too few seeds or a shrunk
+    profile, with every reason once: "inconclusive (shrunk profile `quick`, intervals
+    overlap)", or "inconclusive (only 2 seeds); the numbers lean: supported"."""
     caveats = []
     if seeds and min(seeds) < MIN_SEEDS:
         caveats.append(f"only {min(seeds)} seeds")
     if profile != "paper":
         caveats.append(f"shrunk profile `{profile}`")
-    if caveats:
-        return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
-    return verdict
+    if not caveats:
+        return verdict
+    if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
+        return f"inconclusive ({', '.join(caveats)}, {verdict[len('inconclusive (') : -1]})"
+    return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
 
 
 def _order(a_low: float, a_high: float, b_low: float, b_high: float, better: str) -> str:
