@@ -360,7 +360,8 @@ def check_address(address: str) -> None:
 
 
 def _join_ray(ray: Any, address: str) -> None:
-    check_address(address)
+    """``ray.init`` on a running cluster (``check_address`` has probed it), its failure
+    in one line."""
     try:
         ray.init(address=address, log_to_driver=False)
     except Exception as exc:  # a refused authentication token, a Ray version mismatch

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,11 +142,12 @@ def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | No
     ]
 
 
-def _caveated(verdict: str, seeds: set[int], profile: str) -> str:
-    """The verdict the numbers give, made inconclusive by too few seeds or a shrunk
-    profile, with every reason once: "inconclusive (shrunk profile `quick`, intervals
-    overlap)", or "inconclusive (only 2 seeds); the numbers lean: supported"."""
-    caveats = []
+def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str] = ()) -> str:
+    """The verdict the numbers give, made inconclusive by too few seeds, a shrunk
+    profile or the given ``caveats``, with every reason once: "inconclusive (shrunk
+    profile `quick`, intervals overlap)", or "inconclusive (only 2 seeds); the numbers
+    lean: supported"."""
+    caveats = list(caveats)
     if seeds and min(seeds) < MIN_SEEDS:
         caveats.append(f"only {min(seeds)} seeds")
     if profile != "paper":
@@ -308,12 +310,8 @@ def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -
         )
     if not verdicts:
         return [*lines, "- **Verdict: inconclusive** (no runs for either figure)"]
-    verdict = "; ".join(verdicts)
-    caveats = ["one of the two figures only"] if len(verdicts) < 2 else []
-    if prof != "paper":
-        caveats.append(f"shrunk profile `{prof}`, seed 0 only")
-    if caveats:
-        verdict = f"inconclusive ({'; '.join(caveats)}); the numbers lean: {verdict}"
+    partial = ["one of the two figures only"] if len(verdicts) < 2 else []
+    verdict = _caveated("; ".join(verdicts), set(), prof, partial)  # seed 0 by design
     return [*lines, f"- **Verdict: {verdict}** (profile {prof}, seed 0)"]
 
 

@@ -162,8 +162,9 @@ def free_port() -> int:
 
 def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path):
     """`ray start --head` on loopback, then `practice run ... --executor ray --address`.
-    Ray 2.61 refuses to start a head without an authentication token (older Ray ignores
-    it): the head and the driver get the same one, as every node of a real cluster must."""
+    Ray 2.61 refuses to start a head without an authentication token: the head and the
+    driver get the same one, as every node of a real cluster must, and a driver without
+    it is told so in one line."""
     port = free_port()
     token = secrets.token_hex(32)  # what `ray get-auth-token --generate` makes
     env = {**os.environ, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_TOKEN": token}

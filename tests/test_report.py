@@ -31,3 +31,13 @@ def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
     assert _caveated(both, {5}, "quick") == (
         f"inconclusive (shrunk profile `quick`); the numbers lean: {both}"
     )
+
+
+def test_caveats_of_the_claim_itself_come_first():
+    partial = ["one of the two figures only"]
+    got = _caveated("maze8: not supported (3% ...)", set(), "quick", partial)
+    assert got == (
+        "inconclusive (one of the two figures only, shrunk profile `quick`); "
+        "the numbers lean: maze8: not supported (3% ...)"
+    )
+    assert _caveated("maze8: supported", set(), "paper") == "maze8: supported"
