@@ -17,6 +17,8 @@ from practicecli import stats
 from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
 from practicecli.experiments import Figure
+from practicecli.readings import Reading
+from practicecli import store
 from practicecli.store import Store
 
 MAZE_THRESHOLD_WINDOW = 10  # episodes: the moving average that must reach the threshold
@@ -29,12 +31,17 @@ class MethodRuns:
 
     spec: RunSpec
     seeds: list[int]
-    episodes: pd.DataFrame  # every episode row of these seeds
+    episodes: pd.DataFrame  # every training episode row of these seeds (kind train)
     run_dirs: dict[int, str] = field(default_factory=dict)
+    evals: pd.DataFrame = field(default_factory=pd.DataFrame)  # greedy rows (kind eval)
 
     @property
     def env(self) -> str:
         return self.spec.env.id
+
+    @property
+    def reading(self) -> str:
+        return self.spec.reading
 
     @property
     def method(self) -> str:
@@ -61,8 +68,11 @@ def load_figure_runs(
     profile: str | None = None,
     overrides: dict[str, str] | None = None,
     seeds: list[int] | None = None,
+    reading: Reading | str | None = None,
 ) -> FigureRuns:
-    """Finished runs for every (env, method) of a figure.
+    """Finished runs for every (env, method) of a figure, under one reading (default:
+    the default reading). Runs are found by content hash, so two readings' runs are
+    never mixed.
 
     With no profile given, the most complete profile present wins, paper first.
     """
@@ -72,22 +82,12 @@ def load_figure_runs(
     for prof in candidates:
         found: dict[tuple[str, str], MethodRuns] = {}
         missing = []
-        for spec in fig.specs(prof, overrides):
-            ms = results.find_runs(spec, seeds)
-            if not ms:
+        for spec in fig.specs(prof, overrides, reading):
+            runs = load_method_runs(results, spec, seeds)
+            if runs is None:
                 missing.append((spec.env.id, spec.method))
                 continue
-            frames = []
-            dirs = {}
-            for m in sorted(ms, key=lambda m: m["seed"]):
-                frames.append(results.episodes(m["dir"]))
-                dirs[int(m["seed"])] = m["dir"]
-            found[(spec.env.id, spec.method)] = MethodRuns(
-                spec=spec,
-                seeds=sorted(dirs),
-                episodes=pd.concat(frames, ignore_index=True),
-                run_dirs=dirs,
-            )
+            found[(spec.env.id, spec.method)] = runs
         fr = FigureRuns(fig, prof, found, missing)
         if not missing:
             return fr
@@ -95,6 +95,29 @@ def load_figure_runs(
             best = fr
     assert best is not None
     return best
+
+
+def load_method_runs(
+    results: Store, spec: RunSpec, seeds: list[int] | None = None
+) -> MethodRuns | None:
+    """The finished runs of one spec (by content hash), or None if there are none."""
+    ms = results.find_runs(spec, seeds)
+    if not ms:
+        return None
+    frames = []
+    dirs = {}
+    for m in sorted(ms, key=lambda m: m["seed"]):
+        frames.append(results.episodes(m["dir"]))
+        dirs[int(m["seed"])] = m["dir"]
+    rows = pd.concat(frames, ignore_index=True)
+    is_eval = rows["kind"] == "eval"
+    return MethodRuns(
+        spec=spec,
+        seeds=sorted(dirs),
+        episodes=rows[~is_eval].reset_index(drop=True),
+        run_dirs=dirs,
+        evals=rows[is_eval].reset_index(drop=True),
+    )
 
 
 def require_complete(fr: FigureRuns) -> None:
@@ -289,7 +312,7 @@ def activations(run_dir: str, spec: RunSpec, seed: int, batch: int = 256) -> Act
     from practicecli.engine import make_env
     from practicecli.networks import Torso
 
-    root = Path(run_dir) / "_snapshots"
+    root = Path(run_dir) / store.SNAPSHOTS
     files = {n: root / f"{n}.pt" for n in ("after_initial_practice", "final")}
     for _n, f in files.items():
         if not f.exists():
@@ -322,16 +345,20 @@ def activations(run_dir: str, spec: RunSpec, seed: int, batch: int = 256) -> Act
     ):
         torso = Torso(c, h, w)
         if weights is not None:
-            torso.load_state_dict(weights)
+            # Banked snapshots keep the conv layers only (bank.py): no fc to compare then.
+            torso.load_state_dict(weights, strict=False)
         with torch.no_grad():
             nets[name] = {k: v.numpy() for k, v in torso.features(x).items()}
+    layers = [k for k in ("conv1", "conv2", "conv3") if f"{k}.weight" in final["q"]]
+    if "fc.weight" in final["q"] and "fc.weight" in first["practice"]:
+        layers.append("fc")
 
     def cka_to(other: str) -> dict[str, float]:
         return {
             layer: linear_cka(
                 nets["practice"][layer].reshape(batch, -1), nets[other][layer].reshape(batch, -1)
             )
-            for layer in ("conv1", "conv2", "conv3", "fc")
+            for layer in layers
         }
 
     pm, tm = nets["practice"]["conv3"][0], nets["trained"]["conv3"][0]

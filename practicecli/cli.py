@@ -28,7 +28,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from practicecli import analysis, experiments, figures, interrupts, store
+from practicecli import analysis, experiments, figures, interrupts, readings, store
 from practicecli.config import (
     COMPILE_MODES,
     METHODS,
@@ -83,6 +83,14 @@ CompileOpt = Annotated[
     str,
     typer.Option(
         "--compile", help="torch.compile the DQN update: auto (runs of 100,000+ RL steps), on, off."
+    ),
+]
+ReadingOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--reading",
+        help="How the thesis's open settings are read: a name from `practice readings` "
+        "or a .toml file (default: the project's default reading).",
     ),
 ]
 SetOpt = Annotated[
@@ -202,11 +210,12 @@ def list_figures(profile: Profile = "paper") -> None:
 def show(
     target: Annotated[str, typer.Argument(help="A figure id, e.g. fig5.5.")],
     profile: Profile = "paper",
+    reading: ReadingOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Print the resolved spec of every run of TARGET, one `key = value` per line."""
     fig = experiments.get_figure(target)
-    specs = fig.specs(_profile(profile), parse_overrides(set_ or []))
+    specs = fig.specs(_profile(profile), parse_overrides(set_ or []), _reading(reading))
     if not specs:
         out.print(f"# {fig.id}: needs no runs", markup=False)
     for spec in specs:
@@ -216,6 +225,25 @@ def show(
         )
         for key, value in flatten(spec).items():
             out.print(f"{key} = {format_value(value)}", markup=False, highlight=False)
+        out.print("")
+
+
+def _reading(name: str | None) -> readings.Reading:
+    return readings.get(name)
+
+
+@app.command("readings")
+@_handle
+def list_readings() -> None:
+    """Every named reading of the thesis's open settings: its overrides, why it is
+    plausible, and the passage it rests on (docs/readings.md has the evidence)."""
+    for r in readings.READINGS.values():
+        default = " (default)" if r.name == readings.DEFAULT_READING else ""
+        out.print(f"{r.name}{default}", markup=False, highlight=False, style="bold")
+        out.print(f"  overrides: {r.describe_overrides()}", markup=False, highlight=False)
+        out.print(f"  applies to: {', '.join(r.envs)}", markup=False, highlight=False)
+        out.print(f"  why: {r.why}", markup=False, highlight=False)
+        out.print(f"  passage: {r.passage}", markup=False, highlight=False)
         out.print("")
 
 
@@ -267,6 +295,7 @@ def plan_runs(
     seeds: list[int],
     methods: list[str] | None = None,
     envs: list[str] | None = None,
+    reading: readings.Reading | None = None,
 ) -> list[tuple[RunSpec, int]]:
     """The runs TARGETS need, optionally only some methods or environments."""
     figs = experiments.expand_targets(targets)
@@ -286,7 +315,7 @@ def plan_runs(
     for fig in figs:
         if not experiments.needs_runs(fig):
             continue
-        for spec in fig.specs(profile, overrides):
+        for spec in fig.specs(profile, overrides, reading):
             if (methods and spec.method not in methods) or (envs and spec.env.id not in envs):
                 continue
             for seed in seeds:
@@ -307,6 +336,7 @@ def run(
     device: DeviceOpt = "auto",
     precision: PrecisionOpt = "fp32",
     compile_: CompileOpt = "auto",
+    reading: ReadingOpt = None,
     set_: SetOpt = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
     method: Annotated[
@@ -358,7 +388,7 @@ def run(
         overrides = {"precision": precision, **overrides}
     if compile_ != "auto":
         overrides = {"compile": compile_, **overrides}
-    plan = plan_runs(targets, profile, overrides, seed_list, method, env)
+    plan = plan_runs(targets, profile, overrides, seed_list, method, env, _reading(reading))
     _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
     todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
@@ -722,6 +752,63 @@ def compare(
             for row in body:
                 table.add_row(*row)
             out.print(table)
+
+
+@app.command("export")
+@_handle
+def export_runs(
+    to: Annotated[Path, typer.Option("--to", help="The directory to bank the runs in.")],
+    results_dir: ResultsDir = Path("results"),
+    snapshots: Annotated[
+        str, typer.Option("--snapshots", help="conv (conv layers only), all or none.")
+    ] = "conv",
+) -> None:
+    """Copy every finished run, without checkpoints, into another store (banked
+    evidence): rows, step logs, manifests, snapshots. A run already there with the same
+    rows is skipped; one with different rows is refused (exit 1) and nothing is written."""
+    from practicecli import bank
+
+    src = _existing_store(results_dir, "--results-dir")
+    if to.resolve() == src.root.resolve():
+        raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
+    _print_copy(bank.copy_runs([src], store.Store(to), snapshots), f"exported to {to}")  # type: ignore[arg-type]
+
+
+@app.command("import")
+@_handle
+def import_runs(
+    sources: Annotated[list[Path], typer.Argument(help="Stores to import (exported or not).")],
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Add the finished runs of other stores to this one. A run already here with the
+    same rows is skipped; one with different rows is refused (exit 1, naming both) and
+    nothing is written."""
+    from practicecli import bank
+
+    srcs = [_existing_store(p, "import") for p in sources]
+    dest = store.Store(results_dir)
+    for s in srcs:
+        if s.root.resolve() == dest.root.resolve():
+            raise UsageError(f"import {s.root}: is the --results-dir itself")
+    _print_copy(bank.copy_runs(srcs, dest), f"imported into {results_dir}")
+
+
+def _existing_store(path: Path, flag: str) -> store.Store:
+    if not (path / "runs").is_dir():
+        raise UsageError(f"{flag} {path}: not a results store (no runs/ directory)")
+    return store.Store(path)
+
+
+def _print_copy(report: Any, what: str) -> None:
+    out.print(
+        f"{what}: {len(report.copied)} runs copied, {len(report.identical)} already there "
+        f"with identical rows",
+        markup=False,
+    )
+    if report.unfinished:
+        out.print(
+            f"not copied (unfinished): {', '.join(report.unfinished)}", markup=False
+        )
 
 
 @app.command()

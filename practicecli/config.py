@@ -16,7 +16,9 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args, get_origin
 
+from practicecli import readings
 from practicecli.errors import UsageError
+from practicecli.readings import Reading
 
 METHODS = ("base", "one-step", "iterative", "shared")
 MAZE_ENVS = ("maze8", "maze16")
@@ -59,6 +61,10 @@ class EpsilonConfig:
     """exponential only: factor applied per RL episode."""
     decay_steps: int = 1_000_000  # RL env steps
     """linear only: RL env steps from start to end."""
+    clock: Literal["episode", "step"] = "episode"
+    """exponential only: what the exponent counts. episode: ε = start * decay**(RL
+    episodes), Table 5.1 read literally; step: ε = start * decay**(RL env steps), the
+    Keras-tutorial pattern ε <- decay * ε after every step (floored at ``end``)."""
 
 
 @dataclass(frozen=True)
@@ -77,10 +83,19 @@ class DQNConfig:
     """RMSprop smoothing constant (PyTorch's default; the thesis is silent)."""
     rmsprop_eps: float = 1e-8
     """RMSprop epsilon (PyTorch's default; the thesis is silent)."""
+    rmsprop_centered: bool = False
+    """Centred RMSprop (normalise by the gradient's variance, not its second moment)."""
     huber_delta: float = 1.0
     """δ of the Huber loss (Eq. 4.1)."""
     target_update_env_steps: int = 1  # env steps
-    """Copy the online network into the target network every this many env steps."""
+    """target_update_unit env_steps: copy the online network into the target network every
+    this many RL env steps (1: the target is the online network before each update)."""
+    target_update_unit: Literal["env_steps", "episodes"] = "env_steps"
+    """What the target-sync period counts: RL env steps (target_update_env_steps) or RL
+    episodes (target_update_episodes, synced at the end of an episode)."""
+    target_update_episodes: int = 1  # RL episodes
+    """target_update_unit episodes: copy the online network into the target network at the
+    end of every this many RL episodes."""
     learning_starts: int = 50  # env steps
     """No update before the replay holds this many transitions."""
     train_every: int = 1  # env steps
@@ -130,7 +145,14 @@ class ScheduleConfig:
     iteration_transfer: tuple[str, ...] = DENSE
     """Layers moved between the networks in each iteration (Eq. 4.2, 4.3)."""
     iteration_frozen: tuple[str, ...] = CONV
-    """Layers locked after the initial transfer in iterative and shared."""
+    """Layers locked in iterative and shared (from freeze_start on)."""
+    freeze_start: Literal["initial_transfer", "first_short_practice"] = "initial_transfer"
+    """When iteration_frozen is locked: right after the initial transfer (the first RL
+    spell trains only the unfrozen layers), or from the first short practice on (the
+    first RL spell still fine-tunes them)."""
+    freeze_networks: Literal["both", "q", "practice"] = "both"
+    """Which network's layers are locked: both, only the Q (training) network, or only
+    the practice network."""
     early_stop: Literal["off", "plateau"] = "off"
     """Stop RL training at convergence: off (equal budgets on the x-axis), or plateau."""
     early_stop_patience: int = 250_000  # env steps
@@ -138,6 +160,16 @@ class ScheduleConfig:
     best by early_stop_min_delta for this many RL env steps."""
     early_stop_min_delta: float = 0.5  # return
     """plateau: the least rise of the 100-episode mean that counts as progress."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Greedy evaluation (off by default): ε = 0 episodes that nothing learns from."""
+
+    every_episodes: int = 0  # RL episodes
+    """Evaluate after every this many RL episodes; 0 turns evaluation off."""
+    episodes: int = 1  # episodes
+    """Greedy episodes per evaluation (the maze is deterministic: one is enough there)."""
 
 
 @dataclass(frozen=True)
@@ -154,10 +186,15 @@ class RunSpec:
     """Practice."""
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
     """Budgets and transfers."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """Greedy evaluation episodes (rows of kind eval), off by default."""
     precision: Literal["fp32", "bf16"] = "fp32"
     """Arithmetic of the forward and backward passes (bf16: autocast)."""
     profile: str = "paper"
     """Which profile the spec was resolved from (a label, not part of the hash)."""
+    reading: str = "literal"
+    """Which reading of the thesis's open settings the spec was resolved under
+    (`practice readings`), or custom; a label, not part of the hash."""
     checkpoint_interval_s: float = 600.0  # seconds of wall time
     """Checkpoint at least this often, at any step; not part of the hash."""
     checkpoint_phase_ends: Literal["all", "costly", "none"] = "all"
@@ -178,7 +215,19 @@ class RunSpec:
 
 
 # Fields that cannot change a result (beyond float tolerance): left out of the hash.
-HASH_EXCLUDED = {"profile", "checkpoint_interval_s", "checkpoint_phase_ends", "compile"}
+HASH_EXCLUDED = {"profile", "reading", "checkpoint_interval_s", "checkpoint_phase_ends", "compile"}
+# Fields added after runs existed: left out of the hash while at these values (today's
+# behaviour), so a run made before the field existed keeps its identity.
+HASH_OPTIONAL = {
+    "dqn.epsilon.clock": "episode",
+    "dqn.rmsprop_centered": False,
+    "dqn.target_update_unit": "env_steps",
+    "dqn.target_update_episodes": 1,
+    "schedule.freeze_start": "initial_transfer",
+    "schedule.freeze_networks": "both",
+    "eval.every_episodes": 0,
+    "eval.episodes": 1,
+}
 # Fields fixed by the figure: `--set` may not change them.
 IDENTITY_KEYS = {"env.id", "method"}
 
@@ -192,6 +241,15 @@ def config_hash(spec: RunSpec) -> str:
     d = to_dict(spec)
     for key in HASH_EXCLUDED:
         d.pop(key, None)
+    for key, default in HASH_OPTIONAL.items():
+        *parents, leaf = key.split(".")
+        node = d
+        for p in parents:
+            node = node[p]
+        if node[leaf] == default and type(node[leaf]) is type(default):
+            del node[leaf]
+    if not d["eval"]:
+        del d["eval"]
     blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
@@ -315,6 +373,8 @@ def apply_overrides(spec: RunSpec, overrides: dict[str, str]) -> RunSpec:
     """Set fields by dotted key, parsed against the field's type, then validate."""
     valid = flatten(spec)
     for key, raw in overrides.items():
+        if key == "reading":
+            raise UsageError("--set reading: a label; choose a reading with --reading NAME")
         if key in IDENTITY_KEYS:
             raise UsageError(f"--set {key}: fixed by the figure; choose another target instead")
         if key not in valid:
@@ -355,6 +415,7 @@ def validate(spec: RunSpec) -> None:
     need(d.rmsprop_alpha > 0 and d.rmsprop_alpha < 1, "dqn.rmsprop_alpha", "must be in (0, 1)")
     need(d.rmsprop_eps > 0, "dqn.rmsprop_eps", "must be > 0")
     need(d.target_update_env_steps >= 1, "dqn.target_update_env_steps", "must be >= 1")
+    need(d.target_update_episodes >= 1, "dqn.target_update_episodes", "must be >= 1")
     need(d.train_every >= 1, "dqn.train_every", "must be >= 1")
     need(d.learning_starts >= d.batch_size, "dqn.learning_starts", "must be >= dqn.batch_size")
     e = d.epsilon
@@ -362,6 +423,13 @@ def validate(spec: RunSpec) -> None:
     need(0 <= e.end <= e.start, "dqn.epsilon.end", "must be in [0, dqn.epsilon.start]")
     need(0 < e.decay <= 1, "dqn.epsilon.decay", "must be in (0, 1]")
     need(e.decay_steps >= 1, "dqn.epsilon.decay_steps", "must be >= 1")
+    need(
+        e.clock == "episode" or e.kind == "exponential",
+        "dqn.epsilon.clock",
+        "the clock is for the exponential schedule (linear counts RL env steps)",
+    )
+    need(spec.eval.every_episodes >= 0, "eval.every_episodes", "must be >= 0 (0: off)")
+    need(spec.eval.episodes >= 1, "eval.episodes", "must be >= 1")
     need(p.batch_size >= 1, "practice.batch_size", "must be >= 1")
     need(p.memory_size >= 1, "practice.memory_size", "must be >= 1")
     if spec.method in ("one-step", "iterative"):
@@ -447,24 +515,23 @@ def paper_spec(env: str, method: str) -> RunSpec:
     )
 
 
-QUICK_EPS_DECAY = 0.99**3  # per episode: 100 quick episodes span the paper's 300
-
-
 def _shrink(spec: RunSpec, profile: str) -> RunSpec:
     if profile == "paper":
         return spec
     maze = spec.env.id in MAZE_ENVS
     if profile == "quick" and maze:
-        # A third of the RL budget with the ε schedule compressed to match (ε at the
-        # last episode is the paper's 0.99**300), episodes cut at 150 moves (the
-        # shortest paths are 14 and 22), and a tenth of the practice data and steps.
+        # A third of the RL budget with a per-episode ε schedule compressed to match
+        # (ε at the last episode is the paper's 0.99**300; a per-step ε is left as it
+        # is), episodes cut at 150 moves (the shortest paths are 14 and 22), and a
+        # tenth of the practice data and steps.
+        eps = spec.dqn.epsilon
+        if eps.kind == "exponential" and eps.clock == "episode":
+            eps = dataclasses.replace(eps, decay=eps.decay**3)
         return dataclasses.replace(
             spec,
             profile=profile,
             env=dataclasses.replace(spec.env, max_episode_steps=150),
-            dqn=dataclasses.replace(
-                spec.dqn, epsilon=dataclasses.replace(spec.dqn.epsilon, decay=QUICK_EPS_DECAY)
-            ),
+            dqn=dataclasses.replace(spec.dqn, epsilon=eps),
             practice=dataclasses.replace(
                 spec.practice, memory_size=1_000, initial_steps=300, iteration_steps=30
             ),
@@ -551,11 +618,34 @@ def _shrink_atari(spec: RunSpec, profile: str) -> RunSpec:
 
 
 def resolve(
-    env: str, method: str, profile: str, overrides: dict[str, str] | None = None
+    env: str,
+    method: str,
+    profile: str,
+    overrides: dict[str, str] | None = None,
+    reading: Reading | str | None = None,
 ) -> RunSpec:
-    """Paper numbers, shrunk by the profile, then the user's ``--set`` overrides."""
+    """Paper numbers under a reading of the open settings (default: the project's
+    default reading), shrunk by the profile, then the user's ``--set`` overrides.
+
+    The spec's ``reading`` label is the reading's name while ``--set`` leaves the
+    content hash alone; otherwise the name of a built-in reading with the same hash,
+    or ``custom``.
+    """
     if profile not in PROFILES:
         raise UsageError(f"unknown profile {profile!r} (valid: {', '.join(PROFILES)})")
-    spec = _shrink(paper_spec(env, method), profile)
-    spec = apply_overrides(spec, overrides or {})
-    return spec
+    r = readings.get(reading)
+    base = _shrink(r.apply(paper_spec(env, method)), profile)
+    spec = apply_overrides(base, overrides or {})
+    label = r.label_for(env)
+    if spec.config_hash != base.config_hash:
+        label = _named_reading_with(spec, env, method, profile) or "custom"
+    return dataclasses.replace(spec, reading=label)
+
+
+def _named_reading_with(spec: RunSpec, env: str, method: str, profile: str) -> str | None:
+    """The built-in reading whose resolved spec is ``spec`` (same content hash)."""
+    want = spec.config_hash
+    for r in readings.READINGS.values():
+        if _shrink(r.apply(paper_spec(env, method)), profile).config_hash == want:
+            return r.label_for(env)
+    return None

@@ -131,6 +131,7 @@ class Counters:
     phase_progress: int = 0  # episodes, env steps or gradient steps done in the phase
     wall_s: float = 0.0  # seconds of wall time spent, over all sessions
     phase_wall_s: dict[str, float] = field(default_factory=dict)  # seconds per phase kind
+    eval_episodes: int = 0  # greedy evaluation episodes finished
     stopped_early_at: int = -1  # RL env step at which the early-stopping rule fired
     best_mean: float = float("-inf")  # early stopping: best mean of the last 100 returns
     best_mean_step: int = 0  # early stopping: RL env step of that best
@@ -204,9 +205,9 @@ class Engine:
             self.practice_net = PracticeNetwork(
                 c, h, w, self.num_actions, (self.target_channels, h, w)
             ).to(dev)
-        if spec.dqn.target_update_env_steps == 1:
-            # Synced after every step (Table 5.1): the target equals the online network
-            # as it was before the update, so no copy is needed.
+        if spec.dqn.target_update_unit == "env_steps" and spec.dqn.target_update_env_steps == 1:
+            # Synced after every step (Table 5.1 read literally): the target equals the
+            # online network as it was before the update, so no copy is needed.
             self.target_net = self.q_net
         else:
             self.target_net = QNetwork(c, h, w, self.num_actions).to(dev)
@@ -217,7 +218,11 @@ class Engine:
                 net.to(memory_format=torch.channels_last)
         d = spec.dqn
         self.rl_opt = torch.optim.RMSprop(
-            self.q_net.parameters(), lr=d.lr, alpha=d.rmsprop_alpha, eps=d.rmsprop_eps
+            self.q_net.parameters(),
+            lr=d.lr,
+            alpha=d.rmsprop_alpha,
+            eps=d.rmsprop_eps,
+            centered=d.rmsprop_centered,
         )
         self.practice_opt: torch.optim.Adam | None = None
         if self.practice_net is not None:
@@ -229,6 +234,8 @@ class Engine:
         if any(isinstance(p, Collect) for p in self.schedule):
             self.practice_memory = self._memory(spec.practice.memory_size)
         self.frozen: tuple[str, ...] = ()
+        self.frozen_networks: tuple[str, ...] = ()
+        self._eval_env: gym.Env[Any, Any] | None = None  # built at the first evaluation
         # The episode in progress (RL only).
         self._obs: np.ndarray | None = None
         self._ep_return = 0.0
@@ -280,6 +287,8 @@ class Engine:
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
         self._maybe_resume()
+        if self.counters.phase == 0 and self.counters.phase_progress == 0:
+            self._snapshot("initial")  # the networks as initialised (claim 7's reference)
         self._write_manifest("running")
         n = len(self.schedule)
         while self.counters.phase < n and self.counters.stopped_early_at < 0:
@@ -299,7 +308,8 @@ class Engine:
             self._safe_point()
         self._snapshot("final")
         self._finish()
-        last = [r["return"] for r in self.rows[-max(1, len(self.rows) // 10) :]]
+        train = self._train_returns()
+        last = train[-max(1, len(train) // 10) :]
         return RunResult(
             run_dir=self.run_dir,
             status="done",
@@ -409,7 +419,10 @@ class Engine:
 
     def _freeze(self, phase: Freeze) -> None:
         self.frozen = tuple(dict.fromkeys(self.frozen + phase.layers))
-        for net in (self.q_net, self.practice_net):
+        self.frozen_networks = tuple(dict.fromkeys(self.frozen_networks + phase.networks))
+        nets = {"q": self.q_net, "practice": self.practice_net}
+        for name in phase.networks:
+            net = nets[name]
             if net is not None:
                 set_frozen(net, phase.layers)
 
@@ -433,13 +446,22 @@ class Engine:
             if len(self.replay) >= d.learning_starts and c.env_step % d.train_every == 0:
                 loss = self.dqn_update(self.replay.sample(d.batch_size, self.replay_rng))
                 self._log_loss("rl", loss, c.rl_updates, eps)
-            if self.target_net is not self.q_net and c.env_step % d.target_update_env_steps == 0:
-                self.target_net.load_state_dict(self.q_net.state_dict())
+            if (
+                self.target_net is not self.q_net
+                and d.target_update_unit == "env_steps"
+                and c.env_step % d.target_update_env_steps == 0
+            ):
+                self._sync_target()
             if phase.unit == "env_steps":
                 c.phase_progress += 1
                 self.reporter.advance()
             if over:
                 self._end_episode(eps, bool(term))
+                if d.target_update_unit == "episodes" and c.episode % d.target_update_episodes == 0:
+                    self._sync_target()
+                ev = self.spec.eval
+                if ev.every_episodes and c.episode % ev.every_episodes == 0:
+                    self._evaluate()
                 if phase.unit == "episodes":
                     c.phase_progress += 1
                     self.reporter.advance()
@@ -452,12 +474,50 @@ class Engine:
             if c.phase_progress < phase.amount:
                 self._safe_point(force)
 
+    def _train_returns(self, last: int | None = None) -> list[float]:
+        """Returns of the training episodes (not the greedy evaluations), the ``last`` ones."""
+        out: list[float] = []
+        for r in reversed(self.rows):
+            if last is not None and len(out) == last:
+                break
+            if r.get("kind", "train") == "train":
+                out.append(r["return"])
+        return out[::-1]
+
+    def _sync_target(self) -> None:
+        self.target_net.load_state_dict(self.q_net.state_dict())
+
+    def _evaluate(self) -> None:
+        """``eval.episodes`` greedy episodes (ε = 0) on a second environment instance:
+        nothing is stored or trained on, no RNG of training is drawn, and each episode
+        starts from a reset seeded by (run seed, evaluation index), so an evaluation
+        needs no checkpointed state. Their steps count as interactions, not RL steps."""
+        if self._eval_env is None:
+            self._eval_env = make_env(self.spec)
+        env, c = self._eval_env, self.counters
+        for _ in range(self.spec.eval.episodes):
+            seed = int(np.random.SeedSequence([self.seed, c.eval_episodes]).generate_state(1)[0])
+            obs, _ = env.reset(seed=seed)
+            total, length, term = 0.0, 0, False
+            while True:
+                with torch.inference_mode(), self.autocast():
+                    q = self.q_net(self._to_input(np.asarray(obs)[None]))
+                obs, reward, term, trunc, info = env.step(int(q.argmax(dim=1).item()))
+                total += float(info.get("raw_reward", reward))
+                length += 1
+                c.env_interactions += 1
+                if game_over(term, trunc, info):
+                    break
+            c.eval_episodes += 1
+            self.rows.append(self._row(c.episode, total, length, 0.0, bool(term), "eval"))
+
     def _should_stop_early(self) -> bool:
         """The plateau rule: no new best 100-episode mean for ``patience`` RL steps."""
         s, c = self.spec.schedule, self.counters
-        if s.early_stop == "off" or len(self.rows) < 100:
+        returns = self._train_returns(last=100) if s.early_stop != "off" else []
+        if len(returns) < 100:
             return False
-        mean = float(np.mean([r["return"] for r in self.rows[-100:]]))
+        mean = float(np.mean(returns))
         if mean > c.best_mean + s.early_stop_min_delta:
             c.best_mean, c.best_mean_step = mean, c.env_step
             return False
@@ -555,24 +615,33 @@ class Engine:
 
     def _end_episode(self, eps: float, terminated: bool) -> None:
         c = self.counters
-        row = {
-            "env": self.spec.env.id,
-            "method": self.spec.method,
-            "config_hash": self.spec.config_hash,
-            "seed": self.seed,
-            "episode": c.episode,
-            "env_step": c.env_step,
-            "env_interactions": c.env_interactions,
-            "return": self._ep_return,
-            "length": self._ep_length,
-            "epsilon": eps,
-            "phase": c.phase,
-            "terminated": terminated,
-        }
+        row = self._row(c.episode, self._ep_return, self._ep_length, eps, terminated, "train")
         self.rows.append(row)
         c.episode += 1
         self._obs = None
         self.reporter.episode_done(row)
+
+    def _row(
+        self, episode: int, ret: float, length: int, eps: float, terminated: bool, kind: str
+    ) -> dict[str, Any]:
+        """One episode row (store.EPISODE_SCHEMA)."""
+        c = self.counters
+        return {
+            "env": self.spec.env.id,
+            "method": self.spec.method,
+            "config_hash": self.spec.config_hash,
+            "seed": self.seed,
+            "episode": episode,
+            "env_step": c.env_step,
+            "env_interactions": c.env_interactions,
+            "return": ret,
+            "length": length,
+            "epsilon": eps,
+            "phase": c.phase,
+            "terminated": terminated,
+            "reading": self.spec.reading,
+            "kind": kind,
+        }
 
     def _log_loss(self, kind: str, loss: torch.Tensor, grad_step: int, eps: float) -> None:
         self._loss_sum[kind] += loss.detach().float()
@@ -610,6 +679,7 @@ class Engine:
             "method": self.spec.method,
             "config_hash": self.spec.config_hash,
             "profile": self.spec.profile,
+            "reading": self.spec.reading,
             "seed": self.seed,
             "status": status,
             "error": error,
@@ -626,15 +696,15 @@ class Engine:
         }
 
     def _write_manifest(self, status: str, error: str | None = None) -> None:
-        store.write_json(self.run_dir / "_manifest.json", self._manifest(status, error))
+        store.write_json(self.run_dir / store.MANIFEST, self._manifest(status, error))
 
     def write_failure(self, error: str) -> None:
         with contextlib.suppress(OSError):
             self._write_manifest("failed", error)
 
     def _write_rows(self) -> None:
-        store.write_table(self.run_dir / "episodes.parquet", self.rows, store.EPISODE_SCHEMA)
-        store.write_table(self.run_dir / "_steps.parquet", self.step_rows, store.STEP_SCHEMA)
+        store.write_table(self.run_dir / store.EPISODES, self.rows, store.EPISODE_SCHEMA)
+        store.write_table(self.run_dir / store.STEPS, self.step_rows, store.STEP_SCHEMA)
 
     def _snapshot(self, name: str) -> None:
         """Torso weights of both networks (what the activation figures read)."""
@@ -644,7 +714,7 @@ class Engine:
         snap["counters"] = asdict(self.counters)
         buf = io.BytesIO()
         torch.save(snap, buf)
-        store.write_bytes(self.run_dir / "_snapshots" / f"{name}.pt", buf.getvalue())
+        store.write_bytes(self.run_dir / store.SNAPSHOTS / f"{name}.pt", buf.getvalue())
 
     def _needs_practice_later(self) -> bool:
         return any(isinstance(p, Practice) for p in self.schedule[self.counters.phase :])
@@ -667,6 +737,7 @@ class Engine:
             "q_net": self.q_net.state_dict(),
             "rl_opt": self.rl_opt.state_dict(),
             "frozen": self.frozen,
+            "frozen_networks": self.frozen_networks,
             "loss_acc": {k: (float(v.item()), self._loss_n[k]) for k, v in self._loss_sum.items()},
             "replay": _tensors(self.replay.state_dict()),
             "rng": {
@@ -700,7 +771,8 @@ class Engine:
         self.rows = list(state["rows"])
         self.step_rows = list(state["step_rows"])
         if state["frozen"]:
-            self._freeze(Freeze(tuple(state["frozen"])))
+            nets = tuple(state.get("frozen_networks") or ("q", "practice"))
+            self._freeze(Freeze(tuple(state["frozen"]), nets))
         self.q_net.load_state_dict(state["q_net"])
         self.rl_opt.load_state_dict(state["rl_opt"])
         if "target_net" in state:
@@ -834,7 +906,7 @@ class Engine:
                 self._ckpt_position = self._position()
                 self.reporter.note(f"resuming {self.run_dir.name} from {name} at {self.where()}")
                 return
-        if self.rows or (self.run_dir / "episodes.parquet").exists():
+        if self.rows or (self.run_dir / store.EPISODES).exists():
             self.reporter.note(f"warning: {self.run_dir.name}: no usable checkpoint; starting over")
 
     def _finish(self) -> None:

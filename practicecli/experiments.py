@@ -10,6 +10,7 @@ from typing import Literal
 
 from practicecli.config import ATARI_ENVS, RunSpec, resolve
 from practicecli.errors import UsageError
+from practicecli.readings import Reading
 
 Kind = Literal["maze_layout", "atari_frame", "reward", "epsilon", "activations", "table"]
 
@@ -43,8 +44,13 @@ class Figure:
                     keys.append((p.env, m))
         return keys
 
-    def specs(self, profile: str, overrides: dict[str, str] | None = None) -> list[RunSpec]:
-        return [resolve(env, m, profile, overrides) for env, m in self.run_keys()]
+    def specs(
+        self,
+        profile: str,
+        overrides: dict[str, str] | None = None,
+        reading: Reading | str | None = None,
+    ) -> list[RunSpec]:
+        return [resolve(env, m, profile, overrides, reading) for env, m in self.run_keys()]
 
 
 # The dotted threshold lines. Maze: 0 (Section 5.3.1). The thesis draws Atari

@@ -6,7 +6,7 @@ A schedule is a list of phases. Adding a method means writing its list here.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 from practicecli.config import RunSpec
 
@@ -40,9 +40,10 @@ class Transfer:
 
 @dataclass(frozen=True)
 class Freeze:
-    """Lock the named layers of both networks for the rest of the run."""
+    """Lock the named layers of one or both networks for the rest of the run."""
 
     layers: tuple[str, ...]
+    networks: tuple[Net, ...] = ("q", "practice")
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,8 @@ def describe(phase: Phase) -> str:
     if isinstance(phase, Transfer):
         return f"transfer {','.join(phase.layers)} {phase.source} -> {phase.dest}"
     if isinstance(phase, Freeze):
-        return f"freeze {','.join(phase.layers)}"
+        which = "" if len(phase.networks) == 2 else f" ({phase.networks[0]} only)"
+        return f"freeze {','.join(phase.layers)}{which}"
     return f"train {phase.amount} {phase.unit.replace('_', ' ')}"
 
 
@@ -81,16 +83,29 @@ def describe_position(schedule: list[Phase], phase: int, progress: int) -> str:
     return f"phase {phase + 1}/{n} ({describe(p)}){done}"
 
 
+def _freeze(spec: RunSpec) -> list[Phase]:
+    """The lock of ``iteration_frozen`` in the chosen networks (none if nothing is frozen)."""
+    s = spec.schedule
+    if not s.iteration_frozen:
+        return []
+    which = s.freeze_networks
+    nets: tuple[Net, ...] = ("q", "practice") if which == "both" else (cast(Net, which),)
+    return [Freeze(s.iteration_frozen, nets)]
+
+
 def _iterations(spec: RunSpec, first_rl: int, rounds: int, memory: Memory) -> list[Phase]:
     """Short RL training, then Q -> practice, short practice, practice -> Q; repeated.
 
     Every method gets the same RL budget: the iterations stop when it is spent
-    (N_iter is a cap), and whatever the cap leaves is trained at the end.
+    (N_iter is a cap), and whatever the cap leaves is trained at the end. With
+    ``freeze_start = first_short_practice`` the lock comes before the first short
+    practice instead of after the initial transfer.
     """
     s = spec.schedule
     unit = s.budget_unit
     remaining = s.rl_budget - first_rl
     phases: list[Phase] = []
+    late_freeze = _freeze(spec) if s.freeze_start == "first_short_practice" else []
     for _ in range(rounds):
         if remaining <= 0:
             break
@@ -99,6 +114,8 @@ def _iterations(spec: RunSpec, first_rl: int, rounds: int, memory: Memory) -> li
         remaining -= amount
         if remaining <= 0:
             break  # nothing would see the practice that follows
+        phases += late_freeze
+        late_freeze = []
         phases += [
             Transfer("q", "practice", s.iteration_transfer),
             Practice(spec.practice.iteration_steps, memory),
@@ -128,8 +145,8 @@ def build_schedule(spec: RunSpec) -> list[Phase]:
             Practice(p.initial_steps, "practice_memory"),
             Transfer("practice", "q", s.initial_transfer),
         ]
-        if s.iteration_frozen:
-            phases.append(Freeze(s.iteration_frozen))
+        if s.freeze_start == "initial_transfer":
+            phases += _freeze(spec)
         return phases + _iterations(spec, 0, s.n_iter, "practice_memory")
     if spec.method == "shared":
         first = min(s.shared_initial_rl, s.rl_budget)
@@ -140,8 +157,8 @@ def build_schedule(spec: RunSpec) -> list[Phase]:
                 Practice(s.shared_initial_practice, "replay"),
                 Transfer("practice", "q", s.initial_transfer),
             ]
-            if s.iteration_frozen:
-                phases.append(Freeze(s.iteration_frozen))
+            if s.freeze_start == "initial_transfer":
+                phases += _freeze(spec)
         return phases + _iterations(spec, first, max(0, s.n_iter - 1), "replay")
     raise ValueError(f"unknown method {spec.method!r}")
 

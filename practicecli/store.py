@@ -40,6 +40,12 @@ from practicecli.errors import RunFailure, UsageError
 
 SCHEMA_VERSION = 1
 
+# The files of a run directory.
+EPISODES = "episodes.parquet"
+STEPS = "_steps.parquet"
+MANIFEST = "_manifest.json"
+SNAPSHOTS = "_snapshots"
+
 EPISODE_SCHEMA = pa.schema(
     [
         ("env", pa.string()),
@@ -54,6 +60,8 @@ EPISODE_SCHEMA = pa.schema(
         ("epsilon", pa.float64()),  # ε used during the episode (its last step)
         ("phase", pa.int64()),  # index of the schedule phase the episode ended in
         ("terminated", pa.bool_()),  # reached a terminal state (maze: the goal)
+        ("reading", pa.string()),  # the reading of the open settings (`practice readings`)
+        ("kind", pa.string()),  # train (ε-greedy, learned from) or eval (greedy, eval.*)
     ]
 )
 
@@ -119,7 +127,7 @@ class Store:
 
     # -- manifests ------------------------------------------------------------------
     def read_manifest(self, run_dir: Path) -> dict[str, Any] | None:
-        path = run_dir / "_manifest.json"
+        path = run_dir / MANIFEST
         if not path.exists():
             return None
         try:
@@ -205,10 +213,17 @@ class Store:
 
     # -- episode rows ----------------------------------------------------------------
     def episodes(self, run_dir: str | Path) -> pd.DataFrame:
-        return read_parquet(Path(run_dir) / "episodes.parquet")
+        """Every episode row of a run, training and evaluation (column ``kind``)."""
+        df = read_parquet(Path(run_dir) / EPISODES)
+        # Rows written before readings and evaluation existed: literal, training.
+        if "reading" not in df.columns:
+            df["reading"] = "literal"
+        if "kind" not in df.columns:
+            df["kind"] = "train"
+        return df
 
     def steps(self, run_dir: str | Path) -> pd.DataFrame:
-        path = Path(run_dir) / "_steps.parquet"
+        path = Path(run_dir) / STEPS
         if not path.exists():
             return pd.DataFrame(columns=STEP_SCHEMA.names)
         return read_parquet(path)

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The readings study (docs/readings.md): two chains of 1-thread runs side by side on a
+# 2-core CPU, decision-critical runs first. Rows equal those of the default
+# `practice run ... --seeds 8 --profile quick --reading R` (two 1-thread workers).
+# Usage: bash benchmarks/readings_study.sh STORE   (then: practice export --results-dir
+# STORE --to evidence/readings --snapshots none)
+set -u
+store=${1:?usage: readings_study.sh STORE}
+run() { practice run "$@" --profile quick --workers 1 --threads-per-run 1 --device cpu \
+  --results-dir "$store"; }
+chain_a() {
+  run fig5.5 --seeds 8 --reading careful --method base
+  run fig5.5 --seeds 8 --reading careful --method one-step
+  run fig5.5 --seeds 8 --reading literal --method base
+  run fig5.10 --env maze8 --method iterative --seeds 2 --reading literal
+  run fig5.10 --env maze8 --method iterative --seeds 2 --reading literal \
+    --set practice.iteration_steps=0
+}
+chain_b() {
+  run fig5.5 --seeds 8 --reading eps-per-step --method base
+  run fig5.5 --seeds 8 --reading eps-per-step --method one-step
+  run fig5.5 --seeds 8 --reading literal --method one-step
+  run fig5.10 --env maze8 --method iterative --seeds 2 --reading freeze-after-first-rl
+}
+chain_a > "$store.a.log" 2>&1 &
+chain_b > "$store.b.log" 2>&1 &
+wait

@@ -1,0 +1,115 @@
+"""Banked evidence: finished runs copied between stores, without their checkpoints.
+
+``export`` copies every finished run of a store into another directory (a store of its
+own: ``pandas.read_parquet("<dir>/runs")`` reads it, and ``--results-dir <dir>`` plots
+from it): episode rows, step logs, manifests and snapshots (conv layers only unless
+asked). ``import`` adds runs from such directories to a working store. Both skip a run
+already present with identical rows and refuse, before writing anything, a run whose
+rows differ: two runs with one identity and different rows mean different code or
+arithmetic, and neither may silently replace the other.
+"""
+
+from __future__ import annotations
+
+import io
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import pandas as pd
+import torch
+
+from practicecli import store
+from practicecli.errors import RunFailure, UsageError
+
+SnapshotMode = Literal["conv", "all", "none"]
+SNAPSHOT_MODES = ("conv", "all", "none")
+CONV_PREFIXES = ("conv1.", "conv2.", "conv3.")
+
+
+@dataclass(frozen=True)
+class CopyReport:
+    copied: list[str]  # run ids written
+    identical: list[str]  # already there with the same rows: skipped
+    unfinished: list[str]  # not done in the source: not copied
+
+
+def _finished(src: store.Store) -> list[Path]:
+    return [Path(m["dir"]) for m in src.manifests() if m.get("status") == "done"]
+
+
+def _same_rows(a: Path, b: Path) -> bool:
+    """Whether two runs' episode rows are identical (values and order)."""
+    x = pd.read_parquet(a / store.EPISODES)
+    y = pd.read_parquet(b / store.EPISODES)
+    return list(x.columns) == list(y.columns) and x.equals(y)
+
+
+def _snapshot_bytes(path: Path, mode: SnapshotMode) -> bytes:
+    if mode == "all":
+        return path.read_bytes()
+    snap = torch.load(path, weights_only=False)
+    for net in ("q", "practice"):
+        if net in snap:
+            snap[net] = {k: v for k, v in snap[net].items() if k.startswith(CONV_PREFIXES)}
+    buf = io.BytesIO()
+    torch.save(snap, buf)
+    return buf.getvalue()
+
+
+def copy_runs(
+    sources: list[store.Store], dest: store.Store, snapshots: SnapshotMode = "all"
+) -> CopyReport:
+    """Copy the finished runs of ``sources`` into ``dest`` (see the module docstring).
+
+    Every conflict is found before anything is written; each run is written into a
+    hidden directory and renamed into place, so a crash leaves no half-copied run.
+    """
+    if snapshots not in SNAPSHOT_MODES:
+        raise UsageError(f"--snapshots {snapshots}: unknown (valid: {', '.join(SNAPSHOT_MODES)})")
+    todo: dict[str, Path] = {}
+    identical: list[str] = []
+    unfinished: list[str] = []
+    for src in sources:
+        src.check_schema()
+        done = _finished(src)
+        unfinished += [m["run_id"] for m in src.manifests() if m.get("status") != "done"]
+        for run in done:
+            there = dest.runs / run.name
+            if run.name in todo:
+                if not _same_rows(todo[run.name], run):
+                    raise RunFailure(
+                        f"{run} and {todo[run.name]}: the same run with different rows; "
+                        "import one of them"
+                    )
+                continue
+            if there.exists():
+                m = dest.read_manifest(there)
+                if m is None or m.get("status") != "done":
+                    raise RunFailure(
+                        f"{there} exists unfinished; finish it (`practice run`) or remove it "
+                        f"before copying {run}"
+                    )
+                if not _same_rows(there, run):
+                    raise RunFailure(
+                        f"{run} conflicts with {there}: the same run (config and seed) with "
+                        "different rows; nothing was copied"
+                    )
+                identical.append(run.name)
+                continue
+            todo[run.name] = run
+    if todo:
+        dest.ensure_writable()
+    for name, run in todo.items():
+        tmp = dest.runs / f".copy-{name}"
+        shutil.rmtree(tmp, ignore_errors=True)  # left by a copy that was killed
+        for f in (store.EPISODES, store.STEPS, store.MANIFEST):
+            if (run / f).exists():
+                store.write_bytes(tmp / f, (run / f).read_bytes())
+        snap_dir = run / store.SNAPSHOTS
+        if snapshots != "none" and snap_dir.is_dir():
+            for snap in sorted(snap_dir.glob("*.pt")):
+                store.write_bytes(tmp / store.SNAPSHOTS / snap.name, _snapshot_bytes(snap, snapshots))
+        tmp.rename(dest.runs / name)
+    return CopyReport(sorted(todo), sorted(identical), sorted(set(unfinished)))
