@@ -11,13 +11,16 @@ from rich.console import Console
 
 from practicecli import analysis, stats, store
 from practicecli.errors import PracticeError
-from practicecli.experiments import Figure
+from practicecli.experiments import Figure, file_name
+from practicecli.readings import Reading
 
 
-def aggregate_figure(results: store.Store, fig: Figure, profile: str | None) -> pd.DataFrame:
+def aggregate_figure(
+    results: store.Store, fig: Figure, profile: str | None, reading: Reading | None = None
+) -> pd.DataFrame:
     """Mean, 95% bootstrap band, IQM and seed count of every curve of a reward figure
     (or of the logged ε of an epsilon figure), on a common x grid per panel."""
-    fr = analysis.load_figure_runs(results, fig, profile)
+    fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
     analysis.require_complete(fr)
     frames = []
     for panel in fig.panels:
@@ -38,6 +41,7 @@ def aggregate_figure(results: store.Store, fig: Figure, profile: str | None) -> 
                         "env": panel.env,
                         "method": method,
                         "profile": fr.profile,
+                        "reading": runs.reading,
                         "x": grid + 1 if unit == "episodes" else grid,
                         "x_unit": unit,
                         "mean": mean,
@@ -52,7 +56,11 @@ def aggregate_figure(results: store.Store, fig: Figure, profile: str | None) -> 
 
 
 def aggregate_figures(
-    results: store.Store, figs: list[Figure], profile: str | None, console: Console
+    results: store.Store,
+    figs: list[Figure],
+    profile: str | None,
+    console: Console,
+    reading: Reading | None = None,
 ) -> tuple[list[Path], list[str]]:
     written: list[Path] = []
     failed: list[str] = []
@@ -60,12 +68,12 @@ def aggregate_figures(
         if fig.kind not in ("reward", "epsilon"):
             continue
         try:
-            df = aggregate_figure(results, fig, profile)
+            df = aggregate_figure(results, fig, profile, reading)
         except PracticeError as exc:
             console.print(f"error: {exc}", markup=False, soft_wrap=True)
             failed.append(fig.id)
             continue
-        path = results.root / "aggregate" / f"{fig.id}.parquet"
+        path = results.root / "aggregate" / f"{file_name(fig, reading)}.parquet"
         store.write_frame(path, df)
         written.append(path)
     return written, failed

@@ -13,12 +13,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from practicecli import stats
+from practicecli import stats, store
 from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
 from practicecli.experiments import Figure
 from practicecli.readings import Reading
-from practicecli import store
 from practicecli.store import Store
 
 MAZE_THRESHOLD_WINDOW = 10  # episodes: the moving average that must reach the threshold
@@ -185,6 +184,10 @@ class MethodMetrics:
     poi_high: float
     env_interactions: float  # mean over seeds, total
     env_steps: float  # mean over seeds, RL only
+    reading: str = "literal"
+    # Time until a greedy evaluation (kind eval) first scores the threshold, when the
+    # runs have evaluations (eval.every_episodes > 0); None otherwise.
+    eval_time_to_threshold: stats.TimeToThreshold | None = None
 
 
 def per_seed_scores(runs: MethodRuns, threshold: float) -> dict[str, np.ndarray]:
@@ -206,13 +209,30 @@ def per_seed_scores(runs: MethodRuns, threshold: float) -> dict[str, np.ndarray]
         aucs.append(float(ret.mean()) if len(ret) else np.nan)
         inter.append(float(d["env_interactions"].max()) if len(d) else np.nan)
         steps.append(float(d["env_step"].max()) if len(d) else np.nan)
-    return {
+    out = {
         "time": np.array(times),
         "final": np.array(finals),
         "auc": np.array(aucs),
         "interactions": np.array(inter),
         "steps": np.array(steps),
     }
+    if len(runs.evals):
+        out["eval_time"] = eval_times(runs, threshold)
+    return out
+
+
+def eval_times(runs: MethodRuns, threshold: float) -> np.ndarray:
+    """Per seed, the RL episodes (maze) or RL env steps (Atari) before the first greedy
+    evaluation whose mean return over its episodes reaches the threshold (inf: never)."""
+    x = "episode" if runs.env in MAZE_ENVS else "env_step"
+    out = []
+    for seed in runs.seeds:
+        d = runs.evals[runs.evals["seed"] == seed]
+        per_point = d.groupby(x, sort=True)["return"].mean()
+        out.append(
+            stats.first_crossing(per_point.index.to_numpy(), per_point.to_numpy(), threshold)
+        )
+    return np.array(out)
 
 
 def compare_methods(method_runs: list[MethodRuns], threshold: float) -> list[MethodMetrics]:
@@ -241,6 +261,10 @@ def compare_methods(method_runs: list[MethodRuns], threshold: float) -> list[Met
                 poi_high=phi,
                 env_interactions=float(np.nanmean(s["interactions"])),
                 env_steps=float(np.nanmean(s["steps"])),
+                reading=r.reading,
+                eval_time_to_threshold=(
+                    stats.time_to_threshold(s["eval_time"]) if "eval_time" in s else None
+                ),
             )
         )
     return out

@@ -110,6 +110,8 @@ def copy_runs(
         snap_dir = run / store.SNAPSHOTS
         if snapshots != "none" and snap_dir.is_dir():
             for snap in sorted(snap_dir.glob("*.pt")):
-                store.write_bytes(tmp / store.SNAPSHOTS / snap.name, _snapshot_bytes(snap, snapshots))
+                store.write_bytes(
+                    tmp / store.SNAPSHOTS / snap.name, _snapshot_bytes(snap, snapshots)
+                )
         tmp.rename(dest.runs / name)
     return CopyReport(sorted(todo), sorted(identical), sorted(set(unfinished)))

@@ -247,6 +247,63 @@ def list_readings() -> None:
         out.print("")
 
 
+@app.command("oracle")
+@_handle
+def oracle_cmd(
+    target: Annotated[str, typer.Argument(help="A maze figure id, e.g. fig5.5 or fig5.10.")],
+    profile: Profile = "paper",
+    reading: ReadingOpt = None,
+    fmt: Annotated[str, typer.Option("--format", help="table or json.")] = "table",
+    replicates: Annotated[
+        int, typer.Option("--replicates", help="Monte Carlo runs per episode.")
+    ] = 1_000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the simulation.")] = 0,
+) -> None:
+    """The optimal (shortest-path) policy acting ε-greedily under the reading's schedule
+    and episode cap: its expected training return per episode, and the first episode at
+    which its 10-episode mean reaches the threshold (the earliest any method can)."""
+    from practicecli import oracle
+    from practicecli.config import MAZE_ENVS, resolve
+
+    if fmt not in ("table", "json"):
+        raise UsageError(f"--format {fmt}: unknown (valid: table, json)")
+    _check_counts(("--replicates", replicates))
+    fig = experiments.get_figure(target)
+    envs = [p.env for p in fig.panels if p.env in MAZE_ENVS]
+    if not envs:
+        mazes = [
+            f.id
+            for f in experiments.FIGURES.values()
+            if f.kind == "reward" and any(p.env in MAZE_ENVS for p in f.panels)
+        ]
+        raise UsageError(f"{target}: not a maze figure (valid: {', '.join(mazes)})")
+    r = _reading(reading)
+    curves = {}
+    for env in dict.fromkeys(envs):
+        spec = resolve(env, "base", _profile(profile), None, r)
+        curves[env] = oracle.oracle_for(spec, experiments.THRESHOLDS[env], replicates, seed)
+    if fmt == "json":
+        sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
+        return
+    table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
+    for col in ("env", "shortest path", "best return", "cap", "first episode at threshold"):
+        table.add_column(col)
+    marks = [1, 10, 50, 100, 300]
+    for m in marks:
+        table.add_column(f"E[return] ep {m}")
+    for env, c in curves.items():
+        first = "never" if c.first_threshold_episode is None else str(c.first_threshold_episode)
+        cells = [
+            f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-" for m in marks
+        ]
+        table.add_row(env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, *cells)
+    out.print(table)
+    out.print(
+        f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
+        markup=False,
+    )
+
+
 # -- run -------------------------------------------------------------------------------------
 
 
@@ -571,9 +628,11 @@ def plot(
     profile: Annotated[
         str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
     ] = None,
+    reading: ReadingOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Draw figures and tables from the runs in the store (PNG and PDF)."""
+    """Draw figures and tables from the runs in the store (PNG and PDF), under one
+    reading (files of a reading other than the default are named fig-READING)."""
     if profile is not None:
         _profile(profile)
     overrides = parse_overrides(set_ or [])
@@ -583,7 +642,9 @@ def plot(
     failed = []
     for fig in figs:
         try:
-            drawn = figures.draw(fig, results, figures_dir, profile, overrides)
+            drawn = figures.draw(
+                fig, results, figures_dir, profile, overrides, reading=_reading(reading)
+            )
         except PracticeError as exc:
             failed.append(fig.id)
             err.print(f"error: {exc}", markup=False, soft_wrap=True)
@@ -608,6 +669,7 @@ def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]
             {
                 "env": m.env,
                 "method": m.method,
+                "reading": m.reading,
                 "seeds": m.seeds,
                 f"to_threshold_median_{m.time_unit.replace(' ', '_')}": _num(t.median),
                 "to_threshold_ci_low": _num(t.low),
@@ -623,6 +685,16 @@ def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]
                 "p_improvement_ci_high": m.poi_high,
                 "env_interactions": m.env_interactions,
                 "env_steps": m.env_steps,
+                **(
+                    {
+                        "eval_to_threshold_median": _num(m.eval_time_to_threshold.median),
+                        "eval_to_threshold_ci_low": _num(m.eval_time_to_threshold.low),
+                        "eval_to_threshold_ci_high": _num(m.eval_time_to_threshold.high),
+                        "eval_reached_fraction": m.eval_time_to_threshold.reached,
+                    }
+                    if m.eval_time_to_threshold is not None
+                    else {}
+                ),
             }
         )
     return rows
@@ -645,29 +717,40 @@ def _find_compare_runs(
     env: str | None,
     profile: str | None,
     overrides: dict[str, str],
-) -> dict[str, list[analysis.MethodRuns]]:
-    """Finished runs per environment for the named methods."""
+    reading_list: list[readings.Reading],
+) -> dict[str, list[list[analysis.MethodRuns]]]:
+    """Finished runs per environment: one group of the named methods per reading."""
     from practicecli.config import ENVS
 
     envs = [env] if env else list(ENVS)
-    found: dict[str, list[analysis.MethodRuns]] = {}
+    found: dict[str, list[list[analysis.MethodRuns]]] = {}
     missing = []
     for e in envs:
         fig = experiments.Figure(
             "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
         )
-        fr = analysis.load_figure_runs(results, fig, profile, overrides)
-        if fr.runs and not fr.missing:
-            found[e] = [fr.runs[(e, m)] for m in methods]
-        elif env:
-            missing += [f"{a}/{b}" for a, b in fr.missing]
+        groups = []
+        for r in reading_list:
+            fr = analysis.load_figure_runs(results, fig, profile, overrides, reading=r)
+            if fr.runs and not fr.missing:
+                groups.append([fr.runs[(e, m)] for m in methods])
+            elif env:
+                missing += [f"{a}/{b} ({r.name})" for a, b in fr.missing]
+        if len(groups) == len(reading_list):
+            found[e] = groups
     if not found:
         which = (
             ", ".join(missing) if missing else ", ".join(f"{e}/{m}" for e in envs for m in methods)
         )
+        have = sorted(
+            {(m.get("env"), m.get("profile")) for m in results.manifests()} - {(None, None)}
+        )
+        held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
+        names = " ".join(f"--reading {r.name}" for r in reading_list)
         raise PracticeError(
-            f"no finished runs for {which} in {results.root}; make them with "
-            f"`practice run fig5.10 --seeds 5 --profile quick` (or fig5.5 for maze8 base/one-step)"
+            f"no finished runs for {which} in {results.root} ({names}){held}; make them "
+            f"with `practice run fig5.10 --seeds 5 --profile quick` (or fig5.5 for maze8 "
+            "base/one-step)"
         )
     return found
 
@@ -680,11 +763,23 @@ def compare(
         str | None, typer.Option("--env", help="An environment (default: every one with runs).")
     ] = None,
     results_dir: ResultsDir = Path("results"),
-    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
     fmt: Annotated[str, typer.Option("--format", help="table, json, csv or markdown.")] = "table",
+    reading: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--reading",
+            help="A reading (repeatable: readings side by side, rows per method and reading).",
+        ),
+    ] = None,
     set_: SetOpt = None,
 ) -> None:
-    """Compare methods per environment: time to threshold, final return, AUC, IQM, P(>first)."""
+    """Compare methods per environment: time to threshold, final return, AUC, IQM, P(>first).
+
+    With several --reading, each reading's runs form their own group (never averaged
+    together); P(> first) is against the first method under the same reading."""
     for m in methods:
         if m not in METHODS:
             raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
@@ -696,11 +791,18 @@ def compare(
         raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
     if profile is not None:
         _profile(profile)
+    reading_list = [_reading(r) for r in dict.fromkeys(reading or [None])]  # type: ignore[list-item]
     results = store.Store(results_dir)
-    found = _find_compare_runs(results, methods, env, profile, parse_overrides(set_ or []))
+    found = _find_compare_runs(
+        results, methods, env, profile, parse_overrides(set_ or []), reading_list
+    )
     metrics_by_env = {
-        e: analysis.compare_methods(runs, threshold=experiments.THRESHOLDS[e])
-        for e, runs in found.items()
+        e: [
+            m
+            for runs in groups
+            for m in analysis.compare_methods(runs, threshold=experiments.THRESHOLDS[e])
+        ]
+        for e, groups in found.items()
     }
     all_rows = [row for ms in metrics_by_env.values() for row in _metrics_rows(ms)]
     if fmt == "json":
@@ -711,15 +813,18 @@ def compare(
 
         sys.stdout.write(pd.DataFrame(all_rows).to_csv(index=False))
         return
-    for e, runs in found.items():
+    for e, groups in found.items():
         metrics = metrics_by_env[e]
-        prof = runs[0].spec.profile
+        prof = groups[0][0].spec.profile
         thr = experiments.THRESHOLDS[e]
         window = "10-episode" if e in ("maze8", "maze16") else "100-episode"
+        has_eval = any(m.eval_time_to_threshold is not None for m in metrics)
         headers = [
             "method",
+            "reading",
             "seeds",
             f"{metrics[0].time_unit} to {thr:g} (median [95% CI])",
+            *(["greedy eval to threshold"] if has_eval else []),
             "final return [95% CI]",
             "AUC",
             "IQM final",
@@ -729,8 +834,14 @@ def compare(
         body = [
             [
                 m.method,
+                m.reading,
                 str(m.seeds),
                 _fmt_time(m.time_to_threshold),
+                *(
+                    [_fmt_time(m.eval_time_to_threshold) if m.eval_time_to_threshold else "-"]
+                    if has_eval
+                    else []
+                ),
                 f"{m.final_mean:.1f} [{m.final_low:.1f}, {m.final_high:.1f}]",
                 f"{m.auc:.1f}",
                 f"{m.iqm_final:.1f}",
@@ -741,10 +852,7 @@ def compare(
         ]
         title = f"{e} (profile {prof}; threshold {thr:g} on the {window} moving average)"
         if fmt == "markdown":
-            lines = [f"**{title}**", "", "| " + " | ".join(headers) + " |"]
-            lines.append("|" + " --- |" * len(headers))
-            lines += ["| " + " | ".join(row) + " |" for row in body]
-            sys.stdout.write("\n".join(lines) + "\n\n")
+            sys.stdout.write(f"**{title}**\n\n" + markdown_table(headers, body) + "\n")
         else:
             table = Table(title=title)
             for h in headers:
@@ -752,6 +860,13 @@ def compare(
             for row in body:
                 table.add_row(*row)
             out.print(table)
+
+
+def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
+    """A GitHub markdown table."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + " --- |" * len(headers)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
 
 
 @app.command("export")
@@ -806,9 +921,7 @@ def _print_copy(report: Any, what: str) -> None:
         markup=False,
     )
     if report.unfinished:
-        out.print(
-            f"not copied (unfinished): {', '.join(report.unfinished)}", markup=False
-        )
+        out.print(f"not copied (unfinished): {', '.join(report.unfinished)}", markup=False)
 
 
 @app.command()
@@ -846,6 +959,7 @@ def aggregate(
     targets: Annotated[list[str] | None, typer.Argument(help="Figure ids, or all.")] = None,
     results_dir: ResultsDir = Path("results"),
     profile: Annotated[str | None, typer.Option("--profile")] = None,
+    reading: ReadingOpt = None,
 ) -> None:
     """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
     from practicecli import aggregate as agg
@@ -853,7 +967,7 @@ def aggregate(
     figs = experiments.expand_targets(targets or ["all"])
     results = store.Store(results_dir)
     results.check_schema()
-    written, failed = agg.aggregate_figures(results, figs, profile, err)
+    written, failed = agg.aggregate_figures(results, figs, profile, err, _reading(reading))
     for path in written:
         out.print(str(path), markup=False)
     if failed and not written:
@@ -866,13 +980,14 @@ def report(
     results_dir: ResultsDir = Path("results"),
     output: Annotated[Path | None, typer.Option("--output", help="Write markdown here.")] = None,
     profile: Annotated[str | None, typer.Option("--profile")] = None,
+    reading: ReadingOpt = None,
 ) -> None:
     """A markdown report: each claim of the thesis with our numbers and a verdict."""
     from practicecli import report as rep
 
     results = store.Store(results_dir)
     results.check_schema()
-    text = rep.build_report(results, profile)
+    text = rep.build_report(results, profile, _reading(reading))
     if output is None:
         sys.stdout.write(text)
     else:

@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from practicecli import readings
 from practicecli.config import ATARI_ENVS, RunSpec, resolve
 from practicecli.errors import UsageError
 from practicecli.readings import Reading
@@ -206,6 +207,12 @@ def expand_targets(targets: list[str]) -> list[Figure]:
         if f not in out:
             out.append(f)
     return out
+
+
+def file_name(fig: Figure, reading: Reading | str | None) -> str:
+    """``fig5.5`` under the default reading, ``fig5.5-literal`` under another."""
+    name = readings.get(reading).name
+    return fig.id if name == readings.DEFAULT_READING else f"{fig.id}-{name}"
 
 
 def needs_runs(fig: Figure) -> bool:

@@ -14,10 +14,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
-from practicecli import analysis, plots, stats, store
+from practicecli import analysis, oracle, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
 from practicecli.errors import PracticeError, RunFailure
-from practicecli.experiments import THRESHOLDS, Figure, Panel
+from practicecli.experiments import THRESHOLDS, Figure, Panel, file_name
+from practicecli.readings import Reading
 
 
 @dataclass
@@ -100,9 +101,10 @@ def draw_epsilon(
     profile: str | None,
     overrides: dict[str, str],
     seeds: list[int] | None,
+    reading: Reading | None = None,
 ) -> Drawn:
     """ε as logged at the end of each episode of the runs (not recomputed)."""
-    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds)
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds, reading)
     analysis.require_complete(fr)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     panel = fig_def.panels[0]
@@ -119,7 +121,7 @@ def draw_epsilon(
         n_seeds=n_seeds,
     )
     fig.suptitle(fig_def.title, fontsize=10)
-    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), fr.profile, used)
+    return Drawn(fig_def.id, save(fig, figures_dir, file_name(fig_def, reading)), fr.profile, used)
 
 
 FRAMED = 8  # filters framed red: the most different maps
@@ -131,11 +133,12 @@ def draw_activations(
     figures_dir: Path,
     profile: str | None,
     overrides: dict[str, str],
+    reading: Reading | None = None,
 ) -> Drawn:
     """Conv-3 maps of one state: practice network after initial practice beside the Q
     network after RL training (seed 0); the most different filters framed red; linear
     CKA per layer over a batch of states (claim 7)."""
-    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, [0])
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, [0], reading)
     analysis.require_complete(fr)
     panel = fig_def.panels[0]
     runs = fr.runs[(panel.env, panel.methods[0])]
@@ -174,7 +177,8 @@ def draw_activations(
     axes[3].axis("off")
     axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=8)
     fig.suptitle(fig_def.title, fontsize=10)
-    files = save(fig, figures_dir, fig_def.id)
+    name = file_name(fig_def, reading)
+    files = save(fig, figures_dir, name)
     md = [
         f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, seed 0)",
         "",
@@ -189,7 +193,7 @@ def draw_activations(
         f"conv-3, one state: 1 - correlation per filter, median {np.median(d):.3f}; "
         f"framed red: filters {', '.join(str(int(i)) for i in framed)}",
     ]
-    md_path = figures_dir / f"{fig_def.id}.md"
+    md_path = figures_dir / f"{name}.md"
     store.write_text(md_path, "\n".join(md) + "\n")
     return Drawn(fig_def.id, [*files, md_path], fr.profile, {f"{panel.env}/{panel.methods[0]}": 1})
 
@@ -201,8 +205,9 @@ def draw_reward(
     profile: str | None,
     overrides: dict[str, str],
     seeds: list[int] | None,
+    reading: Reading | None = None,
 ) -> Drawn:
-    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds)
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds, reading)
     analysis.require_complete(fr)
     n = len(fig_def.panels)
     fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 4.4), squeeze=False)
@@ -214,15 +219,24 @@ def draw_reward(
         used |= _used(panel, n_seeds)
         maze = panel.env in MAZE_ENVS
         title = f"{panel.label} {panel.env}".strip()
+        spec = fr.runs[(panel.env, panel.methods[0])].spec
+        reference = None
+        if maze:  # every method of a panel shares the reading's ε schedule and cap
+            o = oracle.oracle_for(spec, THRESHOLDS[panel.env])
+            reached = o.first_threshold_episode or "never"
+            x = np.arange(1, len(o.expected_return) + 1, dtype=float)
+            label = f"optimal policy, same ε (oracle; 10-ep. mean at 0: ep. {reached})"
+            reference = (x, o.expected_return, label)
         plots.plot_curves(
             ax,
             grid + 1 if maze else grid,
             curves,
             xlabel="RL episodes" if maze else "RL env steps",
             ylabel="return per episode" if maze else "mean return of the last 100 episodes",
-            title=f"{title}  [profile {fr.profile}]",
+            title=f"{title}  [profile {fr.profile}, reading {spec.reading}]",
             threshold=THRESHOLDS[panel.env] if fig_def.threshold is not None else None,
             n_seeds=n_seeds,
+            reference=reference,
         )
         if maze:
             # Early random episodes score down to -2500; keep the learning visible.
@@ -231,17 +245,23 @@ def draw_reward(
             if len(lows):
                 ax.set_ylim(bottom=max(float(np.min(lows)), -600.0), top=40.0)
     fig.suptitle(fig_def.title, fontsize=10)
-    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), fr.profile, used)
+    return Drawn(fig_def.id, save(fig, figures_dir, file_name(fig_def, reading)), fr.profile, used)
 
 
 TABLE5_1_ROWS = [
     ("Mini-batch size", "dqn.batch_size"),
     ("Replay buffer size", "dqn.replay_capacity"),
-    ("Target network update frequency (env steps)", "dqn.target_update_env_steps"),
+    ("Target network update frequency: unit", "dqn.target_update_unit"),
+    ("  period in env steps (unit env_steps)", "dqn.target_update_env_steps"),
+    ("  period in episodes (unit episodes)", "dqn.target_update_episodes"),
     ("Discount factor", "dqn.gamma"),
     ("Learning rate (practice, Adam)", "practice.lr"),
     ("Learning rate (RL training, RMSprop)", "dqn.lr"),
-    ("Epsilon (start * decay^episode)", "dqn.epsilon.decay"),
+    ("RMSprop decay (α, Keras ρ)", "dqn.rmsprop_alpha"),
+    ("RMSprop ε", "dqn.rmsprop_eps"),
+    ("Epsilon: start * decay^n, decay", "dqn.epsilon.decay"),
+    ("  n counts RL (episode | step)", "dqn.epsilon.clock"),
+    ("  floor", "dqn.epsilon.end"),
     ("RL budget d_tr(0) (episodes)", "schedule.rl_budget"),
     ("Max steps per episode", "env.max_episode_steps"),
     ("Practice memory n_pr (transitions)", "practice.memory_size"),
@@ -249,6 +269,8 @@ TABLE5_1_ROWS = [
     ("Iterations N_iter", "schedule.n_iter"),
     ("Short RL training d_tr(k) (episodes)", "schedule.iteration_rl"),
     ("Short practice d_pr(k) (gradient steps)", "practice.iteration_steps"),
+    ("Iterative: conv layers locked from", "schedule.freeze_start"),
+    ("Iterative: locked in", "schedule.freeze_networks"),
 ]
 
 
@@ -291,39 +313,41 @@ def draw_table(
     figures_dir: Path,
     profile: str | None,
     overrides: dict[str, str],
+    reading: Reading | None = None,
 ) -> Drawn:
     """The hyperparameters of the runs actually in the store (else of the profile)."""
     panel = fig_def.panels[0]
     used_profile = profile or "paper"
-    spec = resolve(panel.env, "iterative", used_profile, overrides)
+    spec = resolve(panel.env, "iterative", used_profile, overrides, reading)
     if profile is None and results.runs.is_dir():
         # Prefer a profile whose runs exist: the table says what was actually run.
         envs = {"table5.1": ("maze8", "maze16")}.get(fig_def.id, (panel.env,))
         for prof in ("paper", "quick", "smoke"):
-            cands = [resolve(e, m, prof, overrides) for e in envs for m in METHODS]
+            cands = [resolve(e, m, prof, overrides, reading) for e in envs for m in METHODS]
             if any(results.find_runs(c) for c in cands):
-                spec, used_profile = resolve(panel.env, "iterative", prof, overrides), prof
+                spec, used_profile = resolve(panel.env, "iterative", prof, overrides, reading), prof
                 break
     rows = table_rows(spec)
     if spec.env.id not in MAZE_ENVS:  # base DQN has its own ε schedule (Fig. 5.6)
-        base = resolve(panel.env, "base", used_profile, overrides)
+        base = resolve(panel.env, "base", used_profile, overrides, reading)
         at = next(i for i, r in enumerate(rows) if r[0].startswith("Epsilon decay"))
         rows.insert(
             at + 1,
             ("Epsilon decay (env steps; base DQN)", format_value(base.dqn.epsilon.decay_steps)),
         )
-    title = f"{fig_def.source}: {fig_def.title} (profile {used_profile})"
+    title = f"{fig_def.source}: {fig_def.title} (profile {used_profile}, reading {spec.reading})"
     md = [f"# {title}", "", "| Hyperparameter | Value |", "| --- | --- |"]
     md += [f"| {a} | {b} |" for a, b in rows]
     figures_dir.mkdir(parents=True, exist_ok=True)
-    md_path = figures_dir / f"{fig_def.id}.md"
+    name = file_name(fig_def, reading)
+    md_path = figures_dir / f"{name}.md"
     store.write_text(md_path, "\n".join(md) + "\n")
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(rows) + 1))
     plots.plot_table(ax, rows, ("Hyperparameter", "Value"), title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
     plt.close(fig)
-    png = figures_dir / f"{fig_def.id}.png"
+    png = figures_dir / f"{name}.png"
     store.write_bytes(png, buf.getvalue())
     return Drawn(fig_def.id, [md_path, png], used_profile, {})
 
@@ -335,21 +359,23 @@ def draw(
     profile: str | None = None,
     overrides: dict[str, str] | None = None,
     seeds: list[int] | None = None,
+    reading: Reading | None = None,
 ) -> Drawn:
-    """Draw one figure or table; raise a PracticeError saying why it cannot be drawn."""
+    """Draw one figure or table under one reading; raise a PracticeError saying why it
+    cannot be drawn."""
     ov = overrides or {}
     if fig_def.kind == "maze_layout":
         return draw_maze_layout(fig_def, figures_dir, ov)
     if fig_def.kind == "atari_frame":
         return draw_atari_frame(fig_def, figures_dir)
     if fig_def.kind == "reward":
-        return draw_reward(fig_def, results, figures_dir, profile, ov, seeds)
+        return draw_reward(fig_def, results, figures_dir, profile, ov, seeds, reading)
     if fig_def.kind == "epsilon":
-        return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds)
+        return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds, reading)
     if fig_def.kind == "activations":
-        return draw_activations(fig_def, results, figures_dir, profile, ov)
+        return draw_activations(fig_def, results, figures_dir, profile, ov, reading)
     if fig_def.kind == "table":
-        return draw_table(fig_def, results, figures_dir, profile, ov)
+        return draw_table(fig_def, results, figures_dir, profile, ov, reading)
     raise RunFailure(f"{fig_def.id}: the {fig_def.kind} figures are not drawn by this version yet")
 
 

@@ -34,11 +34,16 @@ def plot_curves(
     title: str = "",
     threshold: float | None = None,
     n_seeds: dict[str, int] | None = None,
+    reference: tuple[np.ndarray, np.ndarray, str] | None = None,
 ) -> Axes:
-    """One line per method (mean over seeds) with its 95% band; dotted threshold line.
+    """One line per method (mean over seeds) with its 95% band; dotted threshold line;
+    an optional dashed ``reference`` curve (x, y, label), e.g. the oracle's.
 
     ``curves`` maps a method to (mean, low, high) on the common grid ``x``.
     """
+    if reference is not None:
+        rx, ry, rlabel = reference
+        ax.plot(rx, ry, color="dimgray", linestyle="--", linewidth=1.1, label=rlabel)
     for method, (mean, low, high) in curves.items():
         color = METHOD_COLORS.get(method)
         label = METHOD_LABELS.get(method, method)

@@ -81,7 +81,7 @@ READINGS: dict[str, Reading] = {
             "iterative; n_pr = 10,000 random transitions.",
             'Table 5.1: "Epsilon 0.99 times episode number", "Target network update '
             'frequency 1"; Section 5.4.1: "the weights Θ_tr(0) are locked after transferred '
-            'from Θ_pr(0), i.e. the weights are not fine tuned during followup practice and '
+            "from Θ_pr(0), i.e. the weights are not fine tuned during followup practice and "
             'training (k ≥ 1)"; Section 4.1: "minimized using RMSprop optimization".',
         ),
         Reading(
@@ -102,7 +102,7 @@ READINGS: dict[str, Reading] = {
             "episodes (300 episodes, 20 per iteration), and a period of one env step would "
             "mean no target network at all, which the text never says.",
             'Table 5.1: "Target network update frequency 1" (Table 5.2: 10000 on Atari, '
-            "env steps); Section 2: the target network is updated \"after certain number "
+            'env steps); Section 2: the target network is updated "after certain number '
             'of iterations".',
         ),
         Reading(

@@ -8,8 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from practicecli import analysis, experiments, stats, store
+from practicecli import analysis, experiments, oracle, readings, stats, store
+from practicecli.config import resolve
 from practicecli.errors import PracticeError
+from practicecli.readings import Reading
 
 MIN_SEEDS = 5  # fewer seeds than this: the verdict is inconclusive
 
@@ -77,9 +79,11 @@ def _fmt(v: float) -> str:
     return "not reached" if math.isinf(v) else f"{v:.0f}"
 
 
-def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
+def _maze_speed_claim(
+    results: store.Store, claim: Claim, profile: str | None, reading: Reading
+) -> list[str]:
     fig = experiments.get_figure(claim.figure)
-    fr = analysis.load_figure_runs(results, fig, profile)
+    fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
     missing = _missing(fig, fr)
     if missing is not None:
         return missing
@@ -93,12 +97,25 @@ def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -
             t = m.time_to_threshold
             seeds_used.add(m.seeds)
             median = "not reached" if math.isinf(t.median) else f"{t.median:.0f} episodes"
+            greedy = ""
+            if m.eval_time_to_threshold is not None:
+                g = m.eval_time_to_threshold
+                greedy = (
+                    f"; greedy evaluation reaches 0 after {_fmt(g.median)} "
+                    f"[{_fmt(g.low)}, {_fmt(g.high)}] ({g.reached:.0%} of seeds)"
+                )
             lines.append(
                 f"- {panel.env} {m.method}: median {median} "
                 f"[95% CI {_fmt(t.low)}, {_fmt(t.high)}], {t.reached:.0%} of {m.seeds} seeds "
                 f"reached 0; final return {m.final_mean:.1f} "
-                f"[{m.final_low:.1f}, {m.final_high:.1f}]"
+                f"[{m.final_low:.1f}, {m.final_high:.1f}]{greedy}"
             )
+        floor = oracle.oracle_for(fr.runs[(panel.env, panel.methods[0])].spec)
+        lines.append(
+            f"- {panel.env} oracle (the optimal policy under the same ε and cap): its "
+            f"10-episode mean reaches 0 after {_fmt_first(floor.first_threshold_episode)}, "
+            "the earliest any method can"
+        )
         by = {m.method: m.time_to_threshold for m in metrics}
         if claim.number == 1:
             b, o = by["base"], by["one-step"]
@@ -126,10 +143,49 @@ def _maze_speed_claim(results: store.Store, claim: Claim, profile: str | None) -
                     else "not supported (16x16: iterative slower)"
                 )
     verdict = _caveated("; ".join(verdicts), seeds_used, fr.profile)
+    infeasible = _infeasible(claim, reading)
+    if infeasible:
+        verdict = f"{infeasible}; {verdict}"
     lines.append(
-        f"- **Verdict: {verdict}** (profile {fr.profile}, {min(seeds_used)} seeds per run)"
+        f"- **Verdict: {verdict}** (profile {fr.profile}, reading {reading.name}, "
+        f"{min(seeds_used)} seeds per run)"
     )
     return lines
+
+
+# The thesis's own maze numbers (at its budgets), which the oracle can rule out:
+# (claim, env, episodes by which the 10-episode mean must reach 0, in the thesis's words).
+THESIS_MAZE_NUMBERS = [
+    (1, "maze8", 300, "both methods reach the optimum within the 300 episodes of Fig. 5.5"),
+    (4, "maze16", 50, "iterative reaches 0 after 50 episodes on 16x16"),
+]
+
+
+def _infeasible(claim: Claim, reading: Reading) -> str:
+    """'infeasible under reading R (...)' where even the optimal policy, acting under the
+    reading's ε at the paper budgets, reaches the threshold later than the thesis says
+    a method did; '' otherwise."""
+    out = []
+    for number, env, episodes, words in THESIS_MAZE_NUMBERS:
+        if number != claim.number:
+            continue
+        first = oracle.oracle_for(resolve(env, "base", "paper", None, reading))
+        reached = first.first_threshold_episode
+        if reached is None or reached > episodes:
+            out.append(
+                f"infeasible under reading {reading.name} (the thesis: {words}; the optimal "
+                f"policy under this ε first reaches 0 after {_fmt_first(reached)})"
+            )
+    return "; ".join(out)
+
+
+def feasible(reading: Reading) -> bool:
+    """Whether every thesis maze number is reachable by the oracle under ``reading``."""
+    return all(not _infeasible(c, reading) for c in CLAIMS if c.number in (1, 4))
+
+
+def _fmt_first(episode: int | None) -> str:
+    return "never (within the budget)" if episode is None else f"{episode} episodes"
 
 
 def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | None:
@@ -183,14 +239,16 @@ def _early_mean(runs: analysis.MethodRuns, fraction: float = 0.25) -> tuple[floa
     return float(np.nanmean(arr)), lo, hi
 
 
-def _atari_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
+def _atari_claim(
+    results: store.Store, claim: Claim, profile: str | None, reading: Reading
+) -> list[str]:
     figs = [experiments.get_figure(f) for f in claim.figure.split("+")]
     lines: list[str] = []
     verdicts: list[str] = []
     seeds: set[int] = set()
     prof = "paper"
     for fig in figs:
-        fr = analysis.load_figure_runs(results, fig, profile)
+        fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
         gone = _missing(fig, fr)
         if gone:
             return gone
@@ -277,13 +335,15 @@ SAME_CORR = 0.9  # a conv-3 filter whose activations correlate this much: "ident
 MOSTLY = 0.75  # "mostly identical, except a few filters": this share of the 64 or more
 
 
-def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -> list[str]:
+def _activation_claim(
+    results: store.Store, claim: Claim, profile: str | None, reading: Reading
+) -> list[str]:
     lines: list[str] = []
     verdicts: list[str] = []
     prof = "paper"
     for fid in claim.figure.split("+"):
         fig = experiments.get_figure(fid)
-        fr = analysis.load_figure_runs(results, fig, profile, seeds=[0])
+        fr = analysis.load_figure_runs(results, fig, profile, seeds=[0], reading=reading)
         gone = _missing(fig, fr)
         if gone:
             lines.append(f"- {fid}: " + gone[0].removeprefix("- **Verdict: inconclusive** "))
@@ -315,12 +375,18 @@ def _activation_claim(results: store.Store, claim: Claim, profile: str | None) -
     return [*lines, f"- **Verdict: {verdict}** (profile {prof}, seed 0)"]
 
 
-def build_report(results: store.Store, profile: str | None = None) -> str:
+def build_report(
+    results: store.Store, profile: str | None = None, reading: Reading | None = None
+) -> str:
+    r = readings.get(reading)
     out = [
         "# Does the thesis hold up?",
         "",
         "Each claim in the thesis's words, the metric we use, our numbers with 95% "
         "bootstrap intervals over seeds, and a verdict.",
+        "",
+        f"Reading of the open maze settings: `{r.name}` ({r.describe_overrides()}; "
+        "`practice readings`). Runs of other readings are not used.",
         "",
     ]
     any_runs = results.runs.is_dir() and bool(results.manifests())
@@ -346,7 +412,7 @@ def build_report(results: store.Store, profile: str | None = None) -> str:
             else _atari_claim
         )
         try:
-            out += handler(results, claim, profile)
+            out += handler(results, claim, profile, r)
         except PracticeError as exc:
             out += [f"- **Verdict: inconclusive** ({exc})"]
         out.append("")

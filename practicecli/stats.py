@@ -100,15 +100,16 @@ def on_grid(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
 
 
 def moving_average(y: np.ndarray, window: int) -> np.ndarray:
-    """Mean of the last ``window`` values at each point (fewer at the start)."""
+    """Mean of the last ``window`` values at each point; NaN until ``window`` values
+    exist (only full windows count, so one lucky first episode cannot "reach" a
+    threshold that a 10-episode mean is meant to reach)."""
     y = np.asarray(y, dtype=float)
     if window <= 1 or len(y) == 0:
         return y.copy()
-    c = np.cumsum(np.insert(y, 0, 0.0))
-    out = np.empty(len(y))
-    for i in range(len(y)):
-        lo = max(0, i + 1 - window)
-        out[i] = (c[i + 1] - c[lo]) / (i + 1 - lo)
+    out = np.full(len(y), np.nan)
+    if len(y) >= window:
+        c = np.cumsum(np.insert(y, 0, 0.0))
+        out[window - 1 :] = (c[window:] - c[:-window]) / window
     return out
 
 

@@ -62,8 +62,15 @@ def test_curve_band_counts_only_seeds_with_values():
     assert np.array_equal(again[1], low, equal_nan=True)
 
 
-def test_moving_average():
-    assert np.allclose(stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 2), [0, 1, 3, 5])
+def test_moving_average_counts_only_full_windows():
+    got = stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 2)
+    assert np.isnan(got[0]) and np.allclose(got[1:], [1, 3, 5])
+    assert np.isnan(stats.moving_average(np.array([5.0, 5.0]), 3)).all()
+    # A lucky first episode does not reach a threshold on its own.
+    smooth = stats.moving_average(np.array([20.0] + [-50.0] * 9 + [40.0] * 10), 10)
+    # Episode 15's window (6-15): (5 * -50 + 5 * 40) / 10 = -5; episode 16's: (4 * -50 +
+    # 6 * 40) / 10 = +4, the first at or above 0.
+    assert stats.first_crossing(np.arange(1, 21), smooth, 0.0) == 16
 
 
 def test_linear_cka_hand_values():
