@@ -919,9 +919,11 @@ def _print_copy(report: Any, what: str) -> None:
         f"{what}: {len(report.copied)} runs copied, {len(report.identical)} already there "
         f"with identical rows",
         markup=False,
+        soft_wrap=True,
     )
     if report.unfinished:
-        out.print(f"not copied (unfinished): {', '.join(report.unfinished)}", markup=False)
+        names = ", ".join(report.unfinished)
+        out.print(f"not copied (unfinished): {names}", markup=False, soft_wrap=True)
 
 
 @app.command()

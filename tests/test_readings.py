@@ -1,0 +1,406 @@
+"""Readings of the open settings (issue 15): fields, named readings, ε clocks, target sync
+by episodes, RMSprop, late freezing, greedy evaluation, the oracle, export/import."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from practicecli import bank, readings
+from practicecli.config import EpsilonConfig, config_hash, flatten, format_value, resolve
+from practicecli.engine import Engine, run_one
+from practicecli.errors import RunFailure, UsageError
+from practicecli.methods import Freeze, Train, build_schedule
+from practicecli.networks import layer_parameters
+from practicecli.oracle import first_threshold_episode, oracle_for
+from practicecli.schedules import epsilon, epsilon_array
+from practicecli.store import Store
+
+CPU = torch.device("cpu")
+
+
+def smoke(method, reading="literal", **overrides):
+    return resolve("maze8", method, "smoke", {k: str(v) for k, v in overrides.items()}, reading)
+
+
+# -- fields and hashes ---------------------------------------------------------------------
+
+
+def test_new_fields_at_their_defaults_keep_the_hashes_runs_had_before_them():
+    # Hashes printed by `practice show` at commit 138b93b, before any field of the
+    # readings existed (literal is today's behaviour).
+    before = {
+        ("maze8", "base", "paper"): "9cf236b515aa",
+        ("maze8", "iterative", "quick"): "180f9177ca36",
+        ("maze8", "base", "smoke"): "ce61b8c8b5d4",
+        ("maze16", "shared", "paper"): "149265f4cd6d",
+        ("breakout", "one-step", "paper"): "65d16fbe6eb9",
+        ("freeway", "shared", "quick"): "c02d55e4ded3",
+    }
+    for (env, method, profile), want in before.items():
+        assert resolve(env, method, profile, None, "literal").config_hash == want
+    spec = resolve("maze8", "base", "paper", None, "literal")
+    # Away from its default, a new field is part of the identity; the label is not.
+    assert config_hash(dataclasses.replace(spec, reading="other")) == "9cf236b515aa"
+    moved = resolve("maze8", "base", "paper", {"dqn.rmsprop_centered": "true"}, "literal")
+    assert moved.config_hash != "9cf236b515aa"
+
+
+def test_show_keys_differ_only_where_the_reading_says(cli):
+    lit = cli("show", "fig5.5", "--reading", "literal")
+    car = cli("show", "fig5.5", "--reading", "careful")
+    assert lit.exit_code == 0 and car.exit_code == 0
+
+    def keys(text):
+        return dict(
+            line.split(" = ", 1) for line in text.splitlines() if " = " in line and "#" not in line
+        )
+
+    a, b = keys(lit.output), keys(car.output)
+    changed = {k for k in a if a[k] != b[k]}
+    assert changed == {
+        "dqn.epsilon.clock",
+        "dqn.epsilon.end",
+        "dqn.target_update_unit",
+        "dqn.rmsprop_alpha",
+        "dqn.rmsprop_eps",
+        "reading",
+    }
+    # every field of the spec is printed (derived from the spec, not a list kept by hand)
+    assert set(a) == set(flatten(resolve("maze8", "base", "paper")))
+
+
+def test_every_named_reading_resolves_and_labels_its_runs():
+    for name, r in readings.READINGS.items():
+        spec = resolve("maze8", "one-step", "paper", None, name)
+        assert spec.reading == name
+        flat = flatten(spec)
+        for key, value in r.overrides:
+            assert format_value(flat[key]) == value
+        # Atari follows Table 5.2 under any reading, labelled literal.
+        atari = resolve("breakout", "one-step", "paper", None, name)
+        assert atari.reading == "literal"
+        assert (
+            atari.config_hash
+            == resolve("breakout", "one-step", "paper", None, "literal").config_hash
+        )
+
+
+def test_runs_made_with_set_are_custom_unless_they_equal_a_named_reading():
+    assert resolve("maze8", "base", "paper", {"dqn.lr": "0.002"}, "literal").reading == "custom"
+    same = {"dqn.epsilon.clock": "step", "dqn.epsilon.end": "0.01"}
+    assert resolve("maze8", "base", "paper", same, "literal").reading == "eps-per-step"
+    # --set of a field outside the hash keeps the reading's name
+    assert resolve("maze8", "base", "paper", {"compile": "on"}, "careful").reading == "careful"
+    with pytest.raises(UsageError, match="--reading"):
+        resolve("maze8", "base", "paper", {"reading": "careful"})
+
+
+def test_a_reading_file_is_validated_like_set(tmp_path):
+    good = tmp_path / "mine.toml"
+    good.write_text(
+        'name = "slow-eps"\nwhy = "a test"\n[overrides]\n"dqn.epsilon.decay" = 0.995\n'
+        '"dqn.epsilon.end" = 0.05\n'
+    )
+    spec = resolve("maze8", "base", "paper", None, str(good))
+    assert spec.reading == "slow-eps" and spec.dqn.epsilon.decay == 0.995
+    assert spec.dqn.epsilon.end == 0.05
+    cases = {
+        'name = "x"\n[overrides]\n"dqn.nope" = 1\n': "unknown key",
+        'name = "x"\n[overrides]\n"dqn.gamma" = 2\n': "dqn.gamma=2",
+        'name = "literal"\n[overrides]\n"dqn.gamma" = 0.5\n': "built-in reading",
+        '[overrides]\n"dqn.gamma" = 0.5\n': "needs name",
+        'name = "x"\n': "needs an [overrides] table",
+        'name = "x"\ncolour = 1\n[overrides]\n"dqn.gamma" = 0.5\n': "unknown key 'colour'",
+        "name = \n": "not valid TOML",
+    }
+    for i, (text, needle) in enumerate(cases.items()):
+        bad = tmp_path / f"bad{i}.toml"
+        bad.write_text(text)
+        with pytest.raises(UsageError, match=re.escape(needle)) as info:
+            readings.get(str(bad))
+        assert str(bad) in str(info.value)
+    with pytest.raises(UsageError, match="valid: literal, eps-per-step"):
+        readings.get("nonsense")
+
+
+def test_readings_command_lists_every_reading(cli):
+    res = cli("readings")
+    assert res.exit_code == 0
+    for name, r in readings.READINGS.items():
+        assert name in res.output
+        for key, _ in r.overrides:
+            assert key in res.output
+
+
+# -- ε clocks ------------------------------------------------------------------------------
+
+
+def test_epsilon_per_episode_and_per_step_tables():
+    per_episode = EpsilonConfig(decay=0.99)
+    # ε = 0.99^episode: the step count does not matter
+    assert [epsilon(per_episode, k, 1000 * k) for k in range(4)] == pytest.approx(
+        [1.0, 0.99, 0.9801, 0.970299]
+    )
+    per_step = EpsilonConfig(decay=0.99, clock="step", end=0.01)
+    assert [epsilon(per_step, 0, n) for n in (0, 1, 2, 100)] == pytest.approx(
+        [1.0, 0.99, 0.9801, 0.36603234]
+    )
+    # 0.99^459 = 0.00995 < 0.01: the floor holds from step 459 on
+    assert epsilon(per_step, 0, 458) == pytest.approx(0.99**458)
+    assert epsilon(per_step, 0, 459) == 0.01 and epsilon(per_step, 7, 10_000) == 0.01
+    lin = EpsilonConfig(kind="linear", start=1.0, end=0.1, decay_steps=100)
+    for cfg in (per_episode, per_step, lin):
+        steps = np.array([0, 1, 50, 100, 500])
+        assert epsilon_array(cfg, 3, steps) == pytest.approx([epsilon(cfg, 3, n) for n in steps])
+
+
+def test_engine_logs_the_per_step_epsilon(tmp_path):
+    spec = smoke("base", "eps-per-step")
+    store = Store(tmp_path)
+    store.ensure_writable()
+    run_one(spec, 0, store, CPU)
+    df = store.episodes(store.run_dir(spec, 0))
+    # The row's ε is that of the episode's last action, taken after env_step - 1 RL
+    # steps: max(0.01, 0.99^(env_step - 1)).
+    want = [max(0.01, 0.99 ** (n - 1)) for n in df["env_step"]]
+    assert want[0] == pytest.approx(0.99 ** (df["length"].iloc[0] - 1))
+    assert df["epsilon"].tolist() == pytest.approx(want)
+
+
+# -- target sync, RMSprop, freezing ----------------------------------------------------------
+
+
+def test_target_synced_by_episodes_changes_exactly_at_episode_ends(tmp_path):
+    spec = smoke("base", "target-per-episode", **{"dqn.target_update_episodes": 2})
+    eng = Engine(spec, 0, tmp_path / "run", CPU)
+    assert eng.target_net is not eng.q_net
+    w = eng.target_net.q_head.weight
+    synced = [w.detach().clone()]
+    syncs = []
+    real_sync, real_step = eng._sync_target, eng.env.step
+
+    def sync():
+        real_sync()
+        syncs.append((eng.counters.episode, eng.counters.env_step))
+        synced.append(w.detach().clone())
+
+    def step(action):
+        # between two syncs the target never moves, while the online network learns
+        assert torch.equal(w, synced[-1])
+        return real_step(action)
+
+    eng._sync_target = sync  # type: ignore[method-assign]
+    eng.env.step = step  # type: ignore[method-assign]
+    eng.run()
+    # Period 2 episodes, smoke episodes of 40 moves: after episodes 2, 4 and 6.
+    assert syncs == [(2, 80), (4, 160), (6, 240)]
+    assert all(not torch.equal(a, b) for a, b in itertools.pairwise(synced))  # it learned
+    assert torch.equal(w, eng.q_net.q_head.weight)  # synced at the last episode's end
+
+
+def test_rmsprop_decay_and_centred_reach_the_optimizer(tmp_path):
+    spec = smoke("base", "keras-rmsprop", **{"dqn.rmsprop_centered": "true"})
+    eng = Engine(spec, 0, tmp_path / "run", CPU)
+    group = eng.rl_opt.param_groups[0]
+    assert group["alpha"] == 0.9 and group["eps"] == 1e-7 and group["centered"] is True
+    lit = Engine(smoke("base"), 0, tmp_path / "lit", CPU).rl_opt.param_groups[0]
+    assert lit["alpha"] == 0.99 and lit["eps"] == 1e-8 and lit["centered"] is False
+
+
+def test_late_freezing_lets_the_first_rl_spell_train_the_conv_layers(tmp_path):
+    spec = smoke("iterative", "freeze-after-first-rl")
+    phases = build_schedule(spec)
+    kinds = [type(p).__name__ for p in phases]
+    # collect, practice, transfer, train, FREEZE, transfer, practice, transfer, train
+    assert kinds.index("Freeze") == kinds.index("Train") + 1
+    assert build_schedule(smoke("iterative"))[3] == Freeze(("conv1", "conv2", "conv3"))
+    eng = Engine(spec, 0, tmp_path / "run", CPU)
+    conv = layer_parameters(eng.q_net, "conv2")["weight"]
+    seen = {}
+    real = eng._run_phase
+
+    def watch(i, phase):
+        before = conv.detach().clone()
+        real(i, phase)
+        seen[i] = not torch.equal(before, conv)
+
+    eng._run_phase = watch  # type: ignore[method-assign]
+    eng.run()
+    trains = [i for i, p in enumerate(phases) if isinstance(p, Train)]
+    assert seen[trains[0]] is True  # the first RL spell fine-tunes conv2
+    assert all(seen[i] is False for i in trains[1:])  # locked from then on
+    assert not conv.requires_grad
+
+
+def test_freezing_only_the_q_network(tmp_path):
+    spec = smoke("iterative", **{"schedule.freeze_networks": "q"})
+    assert build_schedule(spec)[3] == Freeze(("conv1", "conv2", "conv3"), ("q",))
+    eng = Engine(spec, 0, tmp_path / "run", CPU)
+    eng.run()
+    assert not layer_parameters(eng.q_net, "conv1")["weight"].requires_grad
+    assert eng.practice_net is not None
+    assert layer_parameters(eng.practice_net, "conv1")["weight"].requires_grad
+
+
+# -- rows, greedy evaluation ---------------------------------------------------------------
+
+
+def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_path):
+    store = Store(tmp_path)
+    store.ensure_writable()
+    plain = smoke("base")
+    evald = smoke("base", **{"eval.every_episodes": 2, "eval.episodes": 2})
+    assert evald.reading == "custom"
+    run_one(plain, 0, store, CPU)
+    added = []
+    eng = Engine(evald, 0, store.run_dir(evald, 0), CPU)
+    real_add = eng.replay.add
+    eng.replay.add = lambda *a, **k: (added.append(1), real_add(*a, **k))  # type: ignore[method-assign]
+    eng.run()
+    df = store.episodes(store.run_dir(evald, 0))
+    train, ev = df[df["kind"] == "train"], df[df["kind"] == "eval"]
+    # Only training transitions entered the replay: 6 episodes of 40 moves.
+    assert len(added) == 240 == int(train["length"].sum())
+    # After episodes 2, 4 and 6: two greedy episodes each, at ε = 0.
+    assert ev["episode"].tolist() == [2, 2, 4, 4, 6, 6] and (ev["epsilon"] == 0).all()
+    # Their moves count as interactions, not RL steps.
+    assert (ev["env_step"].to_numpy() == [80, 80, 160, 160, 240, 240]).all()
+    assert int(df["env_interactions"].max()) == 240 + int(ev["length"].sum())
+    # Training rows are those of the same run without evaluation, except the counter.
+    ref = store.episodes(store.run_dir(plain, 0))
+    cols = ["episode", "env_step", "return", "length", "epsilon"]
+    assert train[cols].reset_index(drop=True).equals(ref[cols])
+    assert set(df["reading"]) == {"custom"} and set(ref["reading"]) == {"literal"}
+    assert set(ref["kind"]) == {"train"}
+
+
+def test_compare_keeps_readings_apart(tmp_path, cli):
+    r = tmp_path / "r"
+    for name in ("literal", "eps-per-step"):
+        res = cli("run", "fig5.5", "--profile", "smoke", "--reading", name,
+                  "--results-dir", r, "--device", "cpu")  # fmt: skip
+        assert res.exit_code == 0, res.output
+    res = cli("compare", "base", "one-step", "--results-dir", r, "--profile", "smoke",
+              "--reading", "literal", "--reading", "eps-per-step", "--format", "json")  # fmt: skip
+    assert res.exit_code == 0, res.output
+    import json
+
+    rows = json.loads(res.output)
+    assert [(x["method"], x["reading"]) for x in rows] == [
+        ("base", "literal"),
+        ("one-step", "literal"),
+        ("base", "eps-per-step"),
+        ("one-step", "eps-per-step"),
+    ]
+    assert all(x["seeds"] == 1 for x in rows)  # one run each: nothing averaged across readings
+    df = pd.read_parquet(r / "runs")
+    for x in rows:
+        mine = df[(df["method"] == x["method"]) & (df["reading"] == x["reading"])]
+        assert x["auc_mean_return"] == pytest.approx(mine["return"].mean())
+    # P(> base) within each reading: base against itself is exactly 0.5
+    assert rows[0]["p_improvement_vs_first"] == 0.5 and rows[2]["p_improvement_vs_first"] == 0.5
+    one = cli("compare", "base", "one-step", "--results-dir", r, "--profile", "smoke",
+              "--reading", "careful")  # fmt: skip
+    assert one.exit_code == 1 and "no finished runs" in one.output and "careful" in one.output
+
+
+# -- the oracle ----------------------------------------------------------------------------
+
+
+def tiny_spec(tmp_path, cap, **overrides):
+    # S beside G, walls below: right wins (+30); left, up and down bump (-5, stay).
+    path = tmp_path / "tiny.txt"
+    path.write_text("SG\n##\n")
+    sets = {"env.map_file": str(path), "env.max_episode_steps": str(cap)}
+    sets |= {"schedule.rl_budget": "3", **{k: str(v) for k, v in overrides.items()}}
+    return resolve("maze8", "base", "paper", sets, "literal")
+
+
+def test_oracle_on_a_tiny_map_matches_hand_computed_returns(tmp_path):
+    # ε = 1 throughout (decay 1): each move hits the goal with p = 1/4.
+    # Cap 2: E = 1/4 * 30 + 3/4 * 1/4 * (30 - 5) + (3/4)^2 * (-10) = 7.5 + 4.6875 - 5.625
+    spec = tiny_spec(tmp_path, 2, **{"dqn.epsilon.decay": 1.0})
+    o = oracle_for(spec, replicates=200_000)
+    assert o.expected_return == pytest.approx([6.5625] * 3, abs=0.1)
+    # ε = 0: the optimal move every time, +30.
+    greedy = oracle_for(tiny_spec(tmp_path, 2, **{"dqn.epsilon.start": 0.0}), replicates=100)
+    assert greedy.expected_return.tolist() == [30.0, 30.0, 30.0]
+    # Per-step clock, decay 0.5, cap 2, episode 1: ε = 1 at the first move, 0.5 at the
+    # second (p = 1 - 0.5 * 3/4 = 0.625): 7.5 + 3/4 * 0.625 * 25 + 3/4 * 0.375 * (-10)
+    step = tiny_spec(tmp_path, 2, **{"dqn.epsilon.clock": "step", "dqn.epsilon.decay": 0.5})
+    first = oracle_for(step, replicates=200_000).expected_return[0]
+    assert first == pytest.approx(7.5 + 11.71875 - 2.8125, abs=0.1)
+    # The same schedule per episode is ε = 1 for all of episode 1: 6.5625.
+    ep = tiny_spec(tmp_path, 2, **{"dqn.epsilon.decay": 0.5})
+    assert oracle_for(ep, replicates=200_000).expected_return[0] == pytest.approx(6.5625, abs=0.1)
+
+
+def test_oracle_threshold_episode_counts_full_windows():
+    assert first_threshold_episode(np.full(30, 5.0), 0.0) == 10  # the first full window
+    ramp = np.array([-10.0] * 10 + [10.0] * 20)
+    assert first_threshold_episode(ramp, 0.0) == 15  # 5 x -10 + 5 x 10 = 0 at episode 15
+    assert first_threshold_episode(np.full(30, -1.0), 0.0) is None
+
+
+def test_oracle_command_json(cli):
+    import json
+
+    res = cli("oracle", "fig5.10", "--profile", "smoke", "--reading", "careful",
+              "--format", "json", "--replicates", "200")  # fmt: skip
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert set(data) == {"maze8", "maze16"}
+    for d in data.values():
+        assert d["reading"] == "careful" and len(d["expected_return"]) == 6 and d["cap"] == 40
+        assert d["first_threshold_episode"] is None  # 6 episodes: no full 10-episode window
+    bad = cli("oracle", "fig5.7")
+    assert bad.exit_code == 2 and "not a maze figure" in bad.output
+
+
+# -- export and import ---------------------------------------------------------------------
+
+
+def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli):
+    src = tmp_path / "src"
+    res = cli("run", "fig5.5", "--profile", "smoke", "--results-dir", src, "--device", "cpu")
+    assert res.exit_code == 0, res.output
+    bankdir, work = tmp_path / "bank", tmp_path / "work"
+    res = cli("export", "--results-dir", src, "--to", bankdir)
+    assert res.exit_code == 0 and "2 runs copied" in res.output
+    # no checkpoints, conv layers only in the snapshots
+    files = {p.name for p in bankdir.rglob("*") if p.is_file()}
+    assert not any("checkpoint" in f for f in files)
+    one = next(bankdir.glob("runs/*one-step*/_snapshots/final.pt"))
+    snap = torch.load(one, weights_only=False)
+    assert sorted(snap["q"]) == sorted(
+        f"conv{i}.{t}" for i in (1, 2, 3) for t in ("weight", "bias")
+    )
+    assert cli("import", bankdir, "--results-dir", work).exit_code == 0
+    a, b = pd.read_parquet(src / "runs"), pd.read_parquet(work / "runs")
+    key = ["method", "episode"]
+    assert (
+        a.sort_values(key).reset_index(drop=True).equals(b.sort_values(key).reset_index(drop=True))
+    )
+    again = cli("import", bankdir, "--results-dir", work)
+    assert again.exit_code == 0 and "0 runs copied, 2 already there" in again.output
+    # a run with the same identity and different rows: refused, naming both, nothing written
+    run = next((bankdir / "runs").glob("*base*"))
+    df = pd.read_parquet(run / "episodes.parquet")
+    df.loc[0, "return"] += 1.0
+    df.to_parquet(run / "episodes.parquet", index=False)
+    before = {p: p.read_bytes() for p in (work / "runs").rglob("*") if p.is_file()}
+    res = cli("import", bankdir, "--results-dir", work)
+    assert res.exit_code == 1
+    assert str(run) in res.output and str(work / "runs" / run.name) in res.output
+    assert {p: p.read_bytes() for p in (work / "runs").rglob("*") if p.is_file()} == before
+    with pytest.raises(RunFailure, match="different rows"):
+        bank.copy_runs([Store(bankdir)], Store(work))
+    bad = cli("import", tmp_path / "nothing", "--results-dir", work)
+    assert bad.exit_code == 2 and "not a results store" in bad.output
