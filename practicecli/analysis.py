@@ -8,12 +8,11 @@ mean return of the last 100 episodes against RL env steps.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from practicecli import stats, store
+from practicecli import stats
 from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
 from practicecli.experiments import Figure
@@ -56,8 +55,6 @@ class FigureRuns:
 
 
 def command_for(fig_id: str, profile: str, seeds: int = 5) -> str:
-    if fig_id in ("fig6.1", "fig6.2"):
-        seeds = 1  # the activation figures read seed 0 only
     return f"practice run {fig_id} --seeds {seeds} --profile {profile}"
 
 
@@ -268,131 +265,3 @@ def compare_methods(method_runs: list[MethodRuns], threshold: float) -> list[Met
             )
         )
     return out
-
-
-# -- activations (Fig. 6.1, 6.2; claim 7) ----------------------------------------------
-
-
-def linear_cka(x: np.ndarray, y: np.ndarray) -> float:
-    """Linear centred kernel alignment of two (n, features) activation matrices
-    (Kornblith et al., 2019): 1 for representations equal up to rotation and scale."""
-    x = x - x.mean(axis=0, keepdims=True)
-    y = y - y.mean(axis=0, keepdims=True)
-    num = np.linalg.norm(y.T @ x, "fro") ** 2
-    den = np.linalg.norm(x.T @ x, "fro") * np.linalg.norm(y.T @ y, "fro")
-    return float(num / den) if den > 0 else float("nan")
-
-
-def filter_dissimilarity(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """1 - Pearson correlation of each filter's map, (filters, h, w) each; a map that
-    is constant in one network and not the other counts as 1 (fully different)."""
-    fa = a.reshape(a.shape[0], -1)
-    fb = b.reshape(b.shape[0], -1)
-    fa = fa - fa.mean(axis=1, keepdims=True)
-    fb = fb - fb.mean(axis=1, keepdims=True)
-    na, nb = np.linalg.norm(fa, axis=1), np.linalg.norm(fb, axis=1)
-    out = np.ones(a.shape[0])
-    both = (na > 0) & (nb > 0)
-    out[both] = 1.0 - (fa[both] * fb[both]).sum(axis=1) / (na[both] * nb[both])
-    out[(na == 0) & (nb == 0)] = 0.0  # dead in both: the same
-    return out
-
-
-def filter_correlation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per filter, the Pearson correlation of its activations in two networks over a
-    batch (batch, filters, h, w): filter i of one against filter i of the other, which
-    is meaningful here because the Q network's conv layers were copied from the
-    practice network. Unrelated networks give about 0; a filter dead in both gives 1."""
-    fa = np.moveaxis(a, 1, 0).reshape(a.shape[1], -1)
-    fb = np.moveaxis(b, 1, 0).reshape(b.shape[1], -1)
-    fa = fa - fa.mean(axis=1, keepdims=True)
-    fb = fb - fb.mean(axis=1, keepdims=True)
-    na, nb = np.linalg.norm(fa, axis=1), np.linalg.norm(fb, axis=1)
-    out = np.zeros(a.shape[1])
-    both = (na > 0) & (nb > 0)
-    out[both] = (fa[both] * fb[both]).sum(axis=1) / (na[both] * nb[both])
-    out[(na == 0) & (nb == 0)] = 1.0
-    return out
-
-
-@dataclass(frozen=True)
-class Activations:
-    """Conv-3 maps of one state in two networks, and similarity over a batch."""
-
-    state: np.ndarray  # the observation shown (uint8, as the env gives it)
-    practice_maps: np.ndarray  # (64, h, w): practice network after initial practice
-    trained_maps: np.ndarray  # (64, h, w): Q network after RL training
-    dissimilarity: np.ndarray  # (64,): 1 - correlation per filter
-    cka: dict[str, float]  # layer -> linear CKA over the batch
-    cka_random: dict[str, float]  # layer -> CKA of the practice net vs a fresh random one
-    conv3_correlation: np.ndarray  # (64,): per-filter correlation over the batch
-    batch: int
-
-
-def activations(run_dir: str, spec: RunSpec, seed: int, batch: int = 256) -> Activations:
-    """Load a run's snapshots and compare the two networks' activations."""
-    import torch
-
-    from practicecli.engine import make_env
-    from practicecli.networks import Torso
-
-    root = Path(run_dir) / store.SNAPSHOTS
-    files = {n: root / f"{n}.pt" for n in ("after_initial_practice", "final")}
-    for _n, f in files.items():
-        if not f.exists():
-            raise RunFailure(f"{run_dir}: snapshot {f.name} is missing (rerun the run)")
-    first = torch.load(files["after_initial_practice"], weights_only=False)
-    final = torch.load(files["final"], weights_only=False)
-    if "practice" not in first:
-        raise RunFailure(f"{run_dir}: no practice network in the snapshot (a base run?)")
-    env = make_env(spec)
-    obs, _ = env.reset(seed=seed)
-    states = [np.asarray(obs)]
-    rng = np.random.default_rng(seed)
-    while len(states) < batch:  # a batch of states from random play
-        obs, _, term, trunc, _ = env.step(int(rng.integers(env.action_space.n)))  # type: ignore[attr-defined]
-        states.append(np.asarray(obs))
-        if term or trunc:
-            obs, _ = env.reset()
-            states.append(np.asarray(obs))
-    env.close()
-    x = torch.from_numpy(np.stack(states[:batch])).float() / 255.0
-    if x.shape[-1] in (1, 3):  # maze: (B, H, W, C)
-        x = x.permute(0, 3, 1, 2)
-    c, h, w = x.shape[1:]
-    nets = {}
-    torch.manual_seed(seed)
-    for name, weights in (
-        ("practice", first["practice"]),
-        ("trained", final["q"]),
-        ("random", None),  # the baseline: an untrained network, same initialisation law
-    ):
-        torso = Torso(c, h, w)
-        if weights is not None:
-            # Banked snapshots keep the conv layers only (bank.py): no fc to compare then.
-            torso.load_state_dict(weights, strict=False)
-        with torch.no_grad():
-            nets[name] = {k: v.numpy() for k, v in torso.features(x).items()}
-    layers = [k for k in ("conv1", "conv2", "conv3") if f"{k}.weight" in final["q"]]
-    if "fc.weight" in final["q"] and "fc.weight" in first["practice"]:
-        layers.append("fc")
-
-    def cka_to(other: str) -> dict[str, float]:
-        return {
-            layer: linear_cka(
-                nets["practice"][layer].reshape(batch, -1), nets[other][layer].reshape(batch, -1)
-            )
-            for layer in layers
-        }
-
-    pm, tm = nets["practice"]["conv3"][0], nets["trained"]["conv3"][0]
-    return Activations(
-        state=states[0],
-        practice_maps=pm,
-        trained_maps=tm,
-        dissimilarity=filter_dissimilarity(pm, tm),
-        cka=cka_to("trained"),
-        cka_random=cka_to("random"),
-        conv3_correlation=filter_correlation(nets["practice"]["conv3"], nets["trained"]["conv3"]),
-        batch=batch,
-    )

@@ -159,14 +159,14 @@ FIGURES: dict[str, Figure] = {
             "fig6.1",
             "Conv-3 activations after practice and after RL training, maze 8x8",
             "activations",
-            (Panel("maze8", ("one-step",)),),
+            (Panel("maze8", ("one-step", "base")),),  # base: the reference (similarity.py)
             source="Section 6.1",
         ),
         Figure(
             "fig6.2",
             "Conv-3 activations after practice and after RL training, Breakout",
             "activations",
-            (Panel("breakout", ("one-step",)),),
+            (Panel("breakout", ("one-step", "base")),),
             source="Section 6.1",
         ),
         Figure(

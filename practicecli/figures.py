@@ -135,67 +135,87 @@ def draw_activations(
     overrides: dict[str, str],
     reading: Reading | None = None,
 ) -> Drawn:
-    """Conv-3 maps of one state: practice network after initial practice beside the Q
-    network after RL training (seed 0); the most different filters framed red; linear
-    CKA per layer over a batch of states (claim 7)."""
-    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, [0], reading)
-    analysis.require_complete(fr)
+    """Conv-3 maps of one state (the first seed's start state): the practice network
+    after initial practice beside the Q network after RL training, the filters least
+    alike over all states framed red with their correlation; the similarity pooled over
+    every one-step seed and base DQN's reference beside it (claim 7, similarity.py)."""
+    from practicecli import similarity
+
+    fr = analysis.load_figure_runs(results, fig_def, profile, overrides, None, reading)
     panel = fig_def.panels[0]
-    runs = fr.runs[(panel.env, panel.methods[0])]
-    act = analysis.activations(runs.run_dirs[0], runs.spec, seed=0)
-    framed = [int(i) for i in np.argsort(-act.dissimilarity, kind="stable")[:FRAMED]]
+    if (panel.env, "one-step") not in fr.runs:
+        analysis.require_complete(fr)
+    one = fr.runs[(panel.env, "one-step")]
+    pooled = similarity.pool(one, fr.runs.get((panel.env, "base")))
+    first = pooled.seeds[0]
+    corr0 = first.conv3_correlation
+    order = np.argsort(np.where(np.isnan(corr0), np.inf, corr0), kind="stable")
+    framed = [int(i) for i in order[:FRAMED] if np.isfinite(corr0[i])]
     fig, axes = plt.subplots(
-        1, 4, figsize=(15, 4.2), gridspec_kw={"width_ratios": [1, 1.6, 1.6, 1.1]}
+        1, 4, figsize=(15, 4.4), gridspec_kw={"width_ratios": [1, 1.6, 1.6, 1.2]}
     )
-    state = act.state if act.state.ndim == 3 and act.state.shape[-1] == 3 else act.state[-1]
+    state = similarity.states_of(one.spec, first.seed)[0]
+    state = state if state.ndim == 3 and state.shape[-1] == 3 else state[-1]
     plots.plot_image(axes[0], state, "state (newest frame)" if state.ndim == 2 else "state")
     if state.ndim == 2:
         axes[0].images[0].set_cmap("gray")
     plots.plot_feature_grid(
-        axes[1], act.practice_maps, framed, "conv-3, practice network after initial practice"
+        axes[1], first.practice_maps, framed, "conv-3, practice network after initial practice"
     )
-    plots.plot_feature_grid(
-        axes[2], act.trained_maps, framed, "conv-3, Q network after RL training"
-    )
-    d = act.dissimilarity
+    plots.plot_feature_grid(axes[2], first.trained_maps, framed, "conv-3, Q network after RL")
+    corr = pooled.correlations
+    ref = pooled.reference_share()
     lines = [
-        f"{panel.env}, {panel.methods[0]}, seed 0",
-        f"profile {fr.profile}",
+        f"{panel.env}, one-step, {len(one.seeds)} seeds pooled",
+        f"profile {fr.profile}, reading {one.spec.reading}",
         "",
-        f"red: the {FRAMED} filters whose maps",
-        "differ most (1 - correlation)",
-        f"1 - corr: median {np.median(d):.2f}",
-        f"  {np.mean(d < 0.1):.0%} of filters below 0.1",
+        "conv-3 filter i vs filter i over",
+        f"{len(similarity.states_of(one.spec, first.seed))} states, mean map removed:",
+        f"  corr. median {np.median(corr):.2f}",
+        f"  {np.mean(corr >= similarity.SAME_CORR):.0%} >= {similarity.SAME_CORR}",
+        f"  dead in both (excluded): {pooled.dead}",
+        "reference, base DQN init vs RL:",
+        f"  {ref:.0%} >= {similarity.SAME_CORR}" if pooled.reference else "  (none)",
         "",
-        f"over {act.batch} states of random play:",
-        "conv-3 filter i vs filter i, corr.:",
-        f"  median {np.median(act.conv3_correlation):.2f};"
-        f" {np.mean(act.conv3_correlation >= 0.9):.0%} >= 0.9",
-        "linear CKA (vs an untrained net):",
-        *[f"  {k}: {v:.3f} ({act.cka_random[k]:.3f})" for k, v in act.cka.items()],
+        f"red, seed {first.seed}: least alike",
+        *[f"  filter {i}: corr {corr0[i]:.2f}" for i in framed],
+        "",
+        f"linear CKA, seed {first.seed} (untrained):",
+        *[f"  {k}: {v:.3f} ({first.cka_untrained[k]:.3f})" for k, v in first.cka.items()],
+        "fc is never transferred in one-step:",
+        "its low similarity is by construction",
     ]
     axes[3].axis("off")
-    axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=8)
+    axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=7)
     fig.suptitle(fig_def.title, fontsize=10)
     name = file_name(fig_def, reading)
     files = save(fig, figures_dir, name)
     md = [
-        f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, seed 0)",
+        f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, reading "
+        f"{one.spec.reading}, {len(one.seeds)} one-step seeds)",
         "",
-        "| layer | linear CKA, practice vs Q after RL | baseline: practice vs untrained |",
+        "| seed | live filters | share with correlation >= 0.9 | dead in both |",
+        "| --- | --- | --- | --- |",
+        *[f"| {s.seed} | {64 - s.dead} | {s.share_same:.3f} | {s.dead} |" for s in pooled.seeds],
+        "",
+        f"Pooled: correlation median {np.median(corr):.3f} over {len(corr)} (seed, filter) "
+        f"pairs. Reference (base DQN, conv-3 at initialisation vs after RL training): "
+        + (f"{ref:.3f} of filters >= 0.9." if pooled.reference else pooled.reference_missing),
+        "",
+        f"Framed red (seed {first.seed}): "
+        + ", ".join(f"filter {i} ({corr0[i]:.2f})" for i in framed),
+        "",
+        "| layer | linear CKA, practice vs Q after RL | practice vs untrained |",
         "| --- | --- | --- |",
-        *[f"| {k} | {v:.4f} | {act.cka_random[k]:.4f} |" for k, v in act.cka.items()],
+        *[f"| {k} | {v:.4f} | {first.cka_untrained[k]:.4f} |" for k, v in first.cka.items()],
         "",
-        f"conv-3 over {act.batch} states, filter i against filter i: correlation median "
-        f"{np.median(act.conv3_correlation):.3f}, "
-        f"{int(np.sum(act.conv3_correlation >= 0.9))} of 64 filters at 0.9 or more.",
-        "",
-        f"conv-3, one state: 1 - correlation per filter, median {np.median(d):.3f}; "
-        f"framed red: filters {', '.join(str(int(i)) for i in framed)}",
+        "For one-step the dense layer (fc) is never transferred, so its low similarity "
+        "holds by construction.",
     ]
     md_path = figures_dir / f"{name}.md"
     store.write_text(md_path, "\n".join(md) + "\n")
-    return Drawn(fig_def.id, [*files, md_path], fr.profile, {f"{panel.env}/{panel.methods[0]}": 1})
+    used = {f"{panel.env}/one-step": len(one.seeds)}
+    return Drawn(fig_def.id, [*files, md_path], fr.profile, used)
 
 
 def draw_reward(
@@ -238,6 +258,22 @@ def draw_reward(
             n_seeds=n_seeds,
             reference=reference,
         )
+        if fig_def.id == "fig5.7":
+            # The thesis's two dotted lines: the convergence levels of base and one-step.
+            from practicecli.report import convergence_level
+
+            for method in ("base", "one-step"):
+                level = convergence_level(fr.runs[(panel.env, method)])
+                color = plots.METHOD_COLORS[method]
+                ax.axhline(level, color=color, linestyle=":", linewidth=1.2)
+                ax.annotate(
+                    f"convergence {method} {level:.1f}",
+                    (0.01, level),
+                    color=color,
+                    xycoords=("axes fraction", "data"),
+                    fontsize=7,
+                    va="bottom",
+                )
         if maze:
             # Early random episodes score down to -2500; keep the learning visible.
             lows = np.concatenate([c[1] for c in curves.values()])

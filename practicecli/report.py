@@ -1,157 +1,164 @@
-"""`practice report`: the thesis's claims, our numbers, and a verdict for each."""
+"""`practice report`: the thesis's claims, our numbers, and a verdict for each.
+
+Every claim's rule is data (``CLAIMS``), declared before the runs it judges and
+printed in the report. A claim is a list of comparisons ``a RELATION b`` of one
+per-seed metric; each is judged on the 95% bootstrap interval of the difference
+(statistic of a minus statistic of b, seeds resampled within each method):
+
+- ``less``: supported if the whole interval is below 0, not supported if it is above
+  0, else inconclusive; ``greater`` the other way round;
+- ``equal`` ("comparable", "matches") needs positive evidence: supported if the whole
+  interval lies inside the declared margin, not supported if it lies wholly outside,
+  else inconclusive. Overlap alone is absence of evidence, not evidence of equality.
+
+A claim is supported if all its comparisons are, not supported if any is not, else
+inconclusive; then caveats (fewer than ``MIN_SEEDS`` seeds, a shrunk profile) make it
+inconclusive, saying which way the numbers lean; a thesis number the oracle rules out
+under the reading is said first ("infeasible under reading R").
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from practicecli import analysis, experiments, oracle, readings, stats, store
-from practicecli.config import resolve
+from practicecli.config import MAZE_ENVS, resolve
 from practicecli.errors import PracticeError
 from practicecli.readings import Reading
 
 MIN_SEEDS = 5  # fewer seeds than this: the verdict is inconclusive
+MARGIN = 0.10  # "equal": within 10% of the budget (times) or of the return range
+EARLY = 0.25  # "at first": the episodes ending in the first 25% of the RL budget
+LATE = 0.10  # "convergence level": the episodes ending in the last 10% of the budget
+MOSTLY = 0.75  # claim 7, "identical mostly": this share of the live conv-3 filters
+
+Metric = Literal["time", "final", "early", "convergence", "interactions"]
+Relation = Literal["less", "greater", "equal"]
+
+METRIC_WORDS = {
+    "time": "time to threshold (median over seeds; a seed that never reaches it counts "
+    "as later than any that does)",
+    "final": "final return (mean over seeds of the last 10% of the episodes on the maze, "
+    "the last 100 episodes on Atari)",
+    "early": f"early return (mean return of the episodes ending in the first "
+    f"{EARLY:.0%} of the RL budget)",
+    "convergence": f"convergence level (mean return of the episodes ending in the last "
+    f"{LATE:.0%} of the RL budget)",
+    "interactions": "environment interactions (RL steps plus practice collection)",
+}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """``a RELATION b`` on one environment's per-seed ``metric``."""
+
+    env: str
+    metric: Metric
+    a: str
+    relation: Relation
+    b: str
+
+    def rule(self) -> str:
+        rel = {"less": "<", "greater": ">", "equal": "≈"}[self.relation]
+        margin = ""
+        if self.relation == "equal":
+            unit = "the RL budget" if self.metric == "time" else "the return range"
+            margin = f" (difference within ±{MARGIN:.0%} of {unit})"
+        return f"{self.env}: {self.metric} of {self.a} {rel} {self.b}{margin}"
 
 
 @dataclass(frozen=True)
 class Claim:
     number: int
-    figure: str
+    figure: str  # figure ids joined by '+'
     words: str
-    metric: str
+    comparisons: tuple[Comparison, ...] = ()  # claim 7 has its own rule
 
 
+C = Comparison
 CLAIMS = [
     Claim(
         1,
         "fig5.5",
         "practice with DQN reaches threshold (dotted line) earlier than base DQN "
         "(Visual Maze 8x8, threshold 0)",
-        "episodes until the 10-episode moving average of the return reaches 0 (median over seeds)",
+        (C("maze8", "time", "one-step", "less", "base"),),
     ),
     Claim(
         2,
         "fig5.8+fig5.9",
-        "For Pong and Freeway ... the practice for DQN model reached the "
-        "threshold value earlier than the base DQN model",
-        "env steps to threshold",
+        "For Pong and Freeway ... the practice for DQN model reached the threshold value "
+        "earlier than the base DQN model",
+        (
+            C("pong", "time", "one-step", "less", "base"),
+            C("freeway", "time", "one-step", "less", "base"),
+        ),
     ),
     Claim(
         3,
         "fig5.7",
-        "In Breakout ... its asymptotic performance is very high compared to the baseline",
-        "mean return of the last 100 episodes",
+        "In Breakout ... its asymptotic performance is very high compared to the baseline "
+        "(the two dotted lines: the convergence levels of base DQN and of practice DQN)",
+        (C("breakout", "convergence", "one-step", "greater", "base"),),
     ),
     Claim(
         4,
         "fig5.10",
-        "no significant improvement in simple 8x8 Maze (comparable to one-step "
-        "practice) ... Iterative practice reaches threshold of 0 after 50 episodes [16x16]",
-        "episodes to threshold, maze8 and maze16",
+        "no significant improvement in simple 8x8 Maze (comparable to one-step practice) "
+        "... Iterative practice reaches threshold of 0 after 50 episodes [16x16], which is "
+        "much earlier than the other two methods",
+        (
+            C("maze8", "time", "iterative", "equal", "one-step"),
+            C("maze16", "time", "iterative", "less", "one-step"),
+            C("maze16", "time", "iterative", "less", "base"),
+        ),
     ),
     Claim(
         5,
         "fig5.12",
-        "iterative practice shows slight improvement ... compared to one step "
-        "practice and base DQN; in Freeway ... an initial dip",
-        "mean return of the last 100 episodes",
+        "iterative practice shows slight improvement ... compared to one step practice and "
+        "base DQN [Breakout]; in Freeway ... an initial dip, then it matches one-step",
+        (
+            C("breakout", "final", "iterative", "greater", "one-step"),
+            C("breakout", "final", "iterative", "greater", "base"),
+            C("freeway", "early", "iterative", "less", "one-step"),
+            C("freeway", "final", "iterative", "equal", "one-step"),
+        ),
     ),
     Claim(
         6,
         "fig5.13",
-        "shared experience ... suffers with slow learning initially ... matches "
-        "with iterative practice belatedly",
-        "return curve and env interactions",
+        "shared experience ... suffers with slow learning initially ... matches with "
+        "iterative practice belatedly, with fewer environment interactions",
+        tuple(
+            c
+            for env in ("breakout", "freeway")
+            for c in (
+                C(env, "early", "shared", "less", "iterative"),
+                C(env, "final", "shared", "equal", "iterative"),
+                C(env, "interactions", "shared", "less", "iterative"),
+            )
+        ),
     ),
     Claim(
         7,
         "fig6.1+fig6.2",
         "the activations are identical mostly, except for a few filters",
-        "similarity of conv-3 activations (after practice vs after RL training)",
     ),
 ]
 
-
-def _fmt(v: float) -> str:
-    return "not reached" if math.isinf(v) else f"{v:.0f}"
-
-
-def _maze_speed_claim(
-    results: store.Store, claim: Claim, profile: str | None, reading: Reading
-) -> list[str]:
-    fig = experiments.get_figure(claim.figure)
-    fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
-    missing = _missing(fig, fr)
-    if missing is not None:
-        return missing
-    lines = []
-    verdicts = []
-    seeds_used = set()
-    for panel in fig.panels:
-        runs = [fr.runs[(panel.env, m)] for m in panel.methods]
-        metrics = analysis.compare_methods(runs, threshold=0.0)
-        for m in metrics:
-            t = m.time_to_threshold
-            seeds_used.add(m.seeds)
-            median = "not reached" if math.isinf(t.median) else f"{t.median:.0f} episodes"
-            greedy = ""
-            if m.eval_time_to_threshold is not None:
-                g = m.eval_time_to_threshold
-                greedy = (
-                    f"; greedy evaluation reaches 0 after {_fmt(g.median)} "
-                    f"[{_fmt(g.low)}, {_fmt(g.high)}] ({g.reached:.0%} of seeds)"
-                )
-            lines.append(
-                f"- {panel.env} {m.method}: median {median} "
-                f"[95% CI {_fmt(t.low)}, {_fmt(t.high)}], {t.reached:.0%} of {m.seeds} seeds "
-                f"reached 0; final return {m.final_mean:.1f} "
-                f"[{m.final_low:.1f}, {m.final_high:.1f}]{greedy}"
-            )
-        floor = oracle.oracle_for(fr.runs[(panel.env, panel.methods[0])].spec)
-        lines.append(
-            f"- {panel.env} oracle (the optimal policy under the same ε and cap): its "
-            f"10-episode mean reaches 0 after {_fmt_first(floor.first_threshold_episode)}, "
-            "the earliest any method can"
-        )
-        by = {m.method: m.time_to_threshold for m in metrics}
-        if claim.number == 1:
-            b, o = by["base"], by["one-step"]
-            verdicts.append(
-                "supported"
-                if o.high < b.low
-                else "not supported"
-                if o.low > b.high
-                else "inconclusive (intervals overlap)"
-            )
-        elif claim.number == 4:
-            it, o = by["iterative"], by["one-step"]
-            if panel.env == "maze8":
-                overlap = not (it.high < o.low or it.low > o.high)
-                verdicts.append(
-                    "supported (8x8: comparable)" if overlap else "not supported (8x8: they differ)"
-                )
-            else:
-                faster = it.high < o.low
-                verdicts.append(
-                    "supported (16x16: iterative faster)"
-                    if faster
-                    else "inconclusive (16x16: intervals overlap)"
-                    if not it.low > o.high
-                    else "not supported (16x16: iterative slower)"
-                )
-    verdict = _caveated("; ".join(verdicts), seeds_used, fr.profile)
-    infeasible = _infeasible(claim, reading)
-    if infeasible:
-        verdict = f"{infeasible}; {verdict}"
-    lines.append(
-        f"- **Verdict: {verdict}** (profile {fr.profile}, reading {reading.name}, "
-        f"{min(seeds_used)} seeds per run)"
-    )
-    return lines
-
+CLAIM7_RULE = (
+    f"per seed, the share of live conv-3 filters whose activations over the states correlate "
+    f">= 0.9 between the practice network after practice and the Q network after RL "
+    f"(each filter's mean map subtracted, filters dead in both excluded); supported if the "
+    f"95% interval of the mean share over seeds lies at or above {MOSTLY:.0%}, not supported "
+    "if below, else inconclusive"
+)
 
 # The thesis's own maze numbers (at its budgets), which the oracle can rule out:
 # (claim, env, episodes by which the 10-episode mean must reach 0, in the thesis's words).
@@ -159,6 +166,178 @@ THESIS_MAZE_NUMBERS = [
     (1, "maze8", 300, "both methods reach the optimum within the 300 episodes of Fig. 5.5"),
     (4, "maze16", 50, "iterative reaches 0 after 50 episodes on 16x16"),
 ]
+
+
+# -- per-seed metrics ----------------------------------------------------------------------
+
+
+def _budget(runs: analysis.MethodRuns) -> float:
+    s = runs.spec.schedule
+    if s.budget_unit == "env_steps":
+        return float(s.rl_budget)
+    return float(runs.episodes["env_step"].max()) if len(runs.episodes) else 0.0
+
+
+def _window_mean(runs: analysis.MethodRuns, lo: float, hi: float) -> np.ndarray:
+    """Per seed, the mean return of the episodes ending in (lo, hi] of the RL budget
+    (fractions of it); NaN for a seed with no such episode."""
+    end = _budget(runs)
+    out = []
+    for seed in runs.seeds:
+        d = runs.episodes[runs.episodes["seed"] == seed]
+        x = d[(d["env_step"] > lo * end) & (d["env_step"] <= hi * end)]["return"]
+        out.append(float(x.mean()) if len(x) else np.nan)
+    return np.array(out)
+
+
+def per_seed(runs: analysis.MethodRuns, metric: Metric) -> np.ndarray:
+    """One number per seed (time: inf where the threshold is never reached)."""
+    if metric in ("time", "final", "interactions"):
+        scores = analysis.per_seed_scores(runs, experiments.THRESHOLDS[runs.env])
+        return scores[{"time": "time", "final": "final", "interactions": "interactions"}[metric]]
+    if metric == "early":
+        return _window_mean(runs, -1.0, EARLY)
+    return _window_mean(runs, 1.0 - LATE, 1.0)
+
+
+def convergence_level(runs: analysis.MethodRuns) -> float:
+    """The dotted lines of Fig. 5.7: the mean over seeds of the convergence level."""
+    return float(np.nanmean(per_seed(runs, "convergence")))
+
+
+# -- judging one comparison ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Judged:
+    comparison: Comparison
+    a: float  # statistic of a (median for times, mean otherwise)
+    b: float
+    low: float  # 95% interval of a - b
+    high: float
+    margin: float  # equal only
+    verdict: str  # "supported", "not supported" or "inconclusive"
+
+
+def difference_ci(
+    a: np.ndarray, b: np.ndarray, statistic: str, seed: int = stats.BOOTSTRAP_SEED
+) -> tuple[float, float, float, float]:
+    """(stat a, stat b, low, high): the statistic of each sample and the 95% percentile
+    bootstrap interval of their difference, seeds resampled within each sample. Times use
+    the median with 'never' above every finite time (``stats.CENSORED``); NaN seeds drop."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    if len(a) == 0 or len(b) == 0:
+        return (np.nan, np.nan, np.nan, np.nan)
+    if statistic == "median":
+        a = np.where(np.isfinite(a), a, stats.CENSORED)
+        b = np.where(np.isfinite(b), b, stats.CENSORED)
+    func = np.median if statistic == "median" else np.mean
+    rng = np.random.default_rng(seed)
+    ia = rng.integers(0, len(a), size=(stats.N_RESAMPLES, len(a)))
+    ib = rng.integers(0, len(b), size=(stats.N_RESAMPLES, len(b)))
+    diffs = func(a[ia], axis=1) - func(b[ib], axis=1)
+    lo, hi = np.quantile(diffs, [0.025, 0.975], method="lower")
+    return (float(func(a)), float(func(b)), float(lo), float(hi))
+
+
+def judge(relation: Relation, low: float, high: float, margin: float = 0.0) -> str:
+    """The verdict of one comparison from the interval of the difference a - b."""
+    if math.isnan(low) or math.isnan(high):
+        return "inconclusive"
+    if relation == "less":
+        return "supported" if high < 0 else "not supported" if low > 0 else "inconclusive"
+    if relation == "greater":
+        return "supported" if low > 0 else "not supported" if high < 0 else "inconclusive"
+    if -margin <= low and high <= margin:
+        return "supported"
+    if low > margin or high < -margin:
+        return "not supported"
+    return "inconclusive"
+
+
+def combine(verdicts: Sequence[str]) -> str:
+    """All supported: supported; any not supported: not supported; else inconclusive."""
+    if any(v == "not supported" for v in verdicts):
+        return "not supported"
+    if verdicts and all(v == "supported" for v in verdicts):
+        return "supported"
+    return "inconclusive"
+
+
+def _return_range(*runs: analysis.MethodRuns) -> float:
+    """The y-range of the compared methods' seed-mean curves (what the figure shows)."""
+    values = []
+    for r in runs:
+        _, matrix, _ = analysis.seed_curves(r)
+        seen = ~np.isnan(matrix).all(axis=0)  # grid points where some seed has a value
+        mean = np.nanmean(matrix[:, seen], axis=0) if seen.any() else np.array([])
+        values.append(mean)
+    v = np.concatenate(values) if values else np.array([])
+    return float(v.max() - v.min()) if len(v) else 0.0
+
+
+def judge_comparison(
+    c: Comparison, a_runs: analysis.MethodRuns, b_runs: analysis.MethodRuns
+) -> Judged:
+    statistic = "median" if c.metric == "time" else "mean"
+    sa, sb, lo, hi = difference_ci(
+        per_seed(a_runs, c.metric), per_seed(b_runs, c.metric), statistic
+    )
+    margin = 0.0
+    if c.relation == "equal":
+        budget = float(a_runs.spec.schedule.rl_budget)
+        margin = MARGIN * (budget if c.metric == "time" else _return_range(a_runs, b_runs))
+    return Judged(c, sa, sb, lo, hi, margin, judge(c.relation, lo, hi, margin))
+
+
+# -- wording -------------------------------------------------------------------------------
+
+
+def _fmt(v: float) -> str:
+    if math.isnan(v):
+        return "n/a"
+    if math.isinf(v) or abs(v) >= stats.CENSORED / 2:
+        return "not reached" if v > 0 else "-not reached"
+    return f"{v:,.0f}" if abs(v) >= 100 else f"{v:.1f}"
+
+
+def _fmt_diff(v: float) -> str:
+    if abs(v) >= stats.CENSORED / 2:
+        return "+never" if v > 0 else "-never"
+    return _fmt(v)
+
+
+def describe(j: Judged) -> str:
+    c = j.comparison
+    stat = "median" if c.metric == "time" else "mean"
+    margin = f", margin ±{_fmt(j.margin)}" if c.relation == "equal" else ""
+    return (
+        f"- {c.env} {c.metric}: {c.a} {stat} {_fmt(j.a)}, {c.b} {_fmt(j.b)}; "
+        f"difference {c.a} - {c.b} 95% CI [{_fmt_diff(j.low)}, {_fmt_diff(j.high)}]{margin} "
+        f"→ {c.relation} ({c.a} vs {c.b}): **{j.verdict}**"
+    )
+
+
+def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str] = ()) -> str:
+    """The verdict the numbers give, made inconclusive by too few seeds, a shrunk
+    profile or the given ``caveats``, with every reason once: "inconclusive (shrunk
+    profile `quick`, intervals overlap)", or "inconclusive (only 2 seeds); the numbers
+    lean: supported"."""
+    caveats = list(caveats)
+    if seeds and min(seeds) < MIN_SEEDS:
+        caveats.append(f"only {min(seeds)} seeds")
+    if profile != "paper":
+        caveats.append(f"shrunk profile `{profile}`")
+    if not caveats:
+        return verdict
+    if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
+        return f"inconclusive ({', '.join(caveats)}, {verdict[len('inconclusive (') : -1]})"
+    return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
+
+
+def _fmt_first(episode: int | None) -> str:
+    return "never (within the budget)" if episode is None else f"{episode} episodes"
 
 
 def _infeasible(claim: Claim, reading: Reading) -> str:
@@ -184,10 +363,6 @@ def feasible(reading: Reading) -> bool:
     return all(not _infeasible(c, reading) for c in CLAIMS if c.number in (1, 4))
 
 
-def _fmt_first(episode: int | None) -> str:
-    return "never (within the budget)" if episode is None else f"{episode} episodes"
-
-
 def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | None:
     if not fr.missing:
         return None
@@ -198,181 +373,120 @@ def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | No
     ]
 
 
-def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str] = ()) -> str:
-    """The verdict the numbers give, made inconclusive by too few seeds, a shrunk
-    profile or the given ``caveats``, with every reason once: "inconclusive (shrunk
-    profile `quick`, intervals overlap)", or "inconclusive (only 2 seeds); the numbers
-    lean: supported"."""
-    caveats = list(caveats)
-    if seeds and min(seeds) < MIN_SEEDS:
-        caveats.append(f"only {min(seeds)} seeds")
-    if profile != "paper":
-        caveats.append(f"shrunk profile `{profile}`")
-    if not caveats:
-        return verdict
-    if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
-        return f"inconclusive ({', '.join(caveats)}, {verdict[len('inconclusive (') : -1]})"
-    return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
+# -- the claims ----------------------------------------------------------------------------
 
 
-def _order(a_low: float, a_high: float, b_low: float, b_high: float, better: str) -> str:
-    """Compare two intervals: a above b, below b, or overlapping."""
-    if a_low > b_high:
-        return better
-    if a_high < b_low:
-        return "not supported"
-    return "inconclusive (intervals overlap)"
-
-
-def _early_mean(runs: analysis.MethodRuns, fraction: float = 0.25) -> tuple[float, float, float]:
-    """Mean return of the episodes in the first ``fraction`` of the RL steps, over seeds."""
-    end = float(runs.episodes["env_step"].max())
-    per_seed = []
-    for seed in runs.seeds:
-        d = runs.episodes[runs.episodes["seed"] == seed]
-        early = d[d["env_step"] <= fraction * end]["return"]
-        per_seed.append(float(early.mean()) if len(early) else float("nan"))
-    arr = np.array(per_seed)
-    if np.isnan(arr).all():  # no game ended in the first quarter (smoke runs)
-        return float("nan"), float("nan"), float("nan")
-    lo, hi = stats.bootstrap_ci(arr)
-    return float(np.nanmean(arr)), lo, hi
-
-
-def _atari_claim(
+def _compared_claim(
     results: store.Store, claim: Claim, profile: str | None, reading: Reading
 ) -> list[str]:
-    figs = [experiments.get_figure(f) for f in claim.figure.split("+")]
-    lines: list[str] = []
-    verdicts: list[str] = []
-    seeds: set[int] = set()
+    runs: dict[tuple[str, str], analysis.MethodRuns] = {}
     prof = "paper"
-    for fig in figs:
+    needed = {(c.env, m) for c in claim.comparisons for m in (c.a, c.b)}
+    for fid in claim.figure.split("+"):
+        fig = experiments.get_figure(fid)
         fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
+        fr.missing = [k for k in fr.missing if k in needed]  # only what the rule compares
         gone = _missing(fig, fr)
         if gone:
             return gone
+        runs |= fr.runs
         prof = fr.profile
-        for panel in fig.panels:
-            runs = {m: fr.runs[(panel.env, m)] for m in panel.methods}
-            thr = experiments.THRESHOLDS[panel.env]
-            metrics = {
-                m.method: m for m in analysis.compare_methods(list(runs.values()), threshold=thr)
-            }
-            for m in metrics.values():
-                seeds.add(m.seeds)
-                t = m.time_to_threshold
-                lines.append(
-                    f"- {panel.env} {m.method}: final (last 100 games) {m.final_mean:.1f} "
-                    f"[{m.final_low:.1f}, {m.final_high:.1f}]; env steps to {thr:g}: "
-                    f"{_fmt(t.median)} [{_fmt(t.low)}, {_fmt(t.high)}], {t.reached:.0%} "
-                    f"reached; interactions {m.env_interactions:,.0f}"
-                )
-            if claim.number == 2:
-                ot = metrics["one-step"].time_to_threshold
-                bt = metrics["base"].time_to_threshold
-                verdicts.append(  # earlier is better: compare the negated step counts
-                    f"{panel.env}: " + _order(-ot.high, -ot.low, -bt.high, -bt.low, "supported")
-                )
-            elif claim.number == 3:
-                o, b = metrics["one-step"], metrics["base"]
-                verdicts.append(
-                    f"{panel.env}: "
-                    + _order(o.final_low, o.final_high, b.final_low, b.final_high, "supported")
-                )
-            elif claim.number == 5:
-                it = metrics["iterative"]
-                if panel.env == "breakout":
-                    parts = [
-                        _order(it.final_low, it.final_high, o.final_low, o.final_high, "supported")
-                        for o in (metrics["one-step"], metrics["base"])
-                    ]
-                    verdicts.append(f"breakout: vs one-step {parts[0]}, vs base {parts[1]}")
-                else:
-                    ei, eil, eih = _early_mean(runs["iterative"])
-                    eo, eol, eoh = _early_mean(runs["one-step"])
-                    lines.append(
-                        f"- {panel.env}: mean return over the first quarter of the steps, "
-                        f"iterative {ei:.1f} [{eil:.1f}, {eih:.1f}] vs one-step "
-                        f"{eo:.1f} [{eol:.1f}, {eoh:.1f}]"
-                    )
-                    o = metrics["one-step"]
-                    dip = "early dip" if eih < eol else "no clear early dip"
-                    match = (
-                        "matches one-step at the end"
-                        if not (it.final_high < o.final_low or it.final_low > o.final_high)
-                        else "differs from one-step at the end"
-                    )
-                    verdicts.append(f"{panel.env}: {dip}, {match}")
-            elif claim.number == 6:
-                sh, it = metrics["shared"], metrics["iterative"]
-                es, esl, esh = _early_mean(runs["shared"])
-                ei, eil, eih = _early_mean(runs["iterative"])
-                lines.append(
-                    f"- {panel.env}: first quarter, shared {es:.1f} [{esl:.1f}, {esh:.1f}] vs "
-                    f"iterative {ei:.1f} [{eil:.1f}, {eih:.1f}]"
-                )
-                slower = "slower at first" if esh < eil else "not clearly slower at first"
-                match = (
-                    "matches iterative at the end"
-                    if not (sh.final_high < it.final_low or sh.final_low > it.final_high)
-                    else "differs from iterative at the end"
-                )
-                fewer = (
-                    "with fewer interactions"
-                    if sh.env_interactions < it.env_interactions
-                    else "without fewer interactions"
-                )
-                verdicts.append(f"{panel.env}: {slower}, {match}, {fewer}")
+    lines: list[str] = []
+    verdicts = []
+    seeds: set[int] = set()
+    for c in claim.comparisons:
+        a, b = runs[(c.env, c.a)], runs[(c.env, c.b)]
+        seeds |= {len(a.seeds), len(b.seeds)}
+        j = judge_comparison(c, a, b)
+        verdicts.append(j.verdict)
+        lines.append(describe(j))
+    for env in dict.fromkeys(c.env for c in claim.comparisons):
+        if env in MAZE_ENVS:
+            spec = next(r.spec for (e, _), r in runs.items() if e == env)
+            floor = oracle.oracle_for(spec)
+            lines.append(
+                f"- {env} oracle (the optimal policy under the same ε and cap): its "
+                f"10-episode mean reaches 0 after {_fmt_first(floor.first_threshold_episode)}, "
+                "the earliest any method can"
+            )
+    if claim.number == 3:
+        levels = {m: convergence_level(runs[("breakout", m)]) for m in ("base", "one-step")}
+        base, one = _fmt(levels["base"]), _fmt(levels["one-step"])
+        lines.append(
+            f"- breakout convergence levels (the figure's dotted lines): base {base}, "
+            f"one-step {one}"
+        )
+    verdict = _caveated(combine(verdicts), seeds, prof)
+    infeasible = _infeasible(claim, reading)
+    if infeasible:
+        verdict = f"{infeasible}; {verdict}"
     return [
         *lines,
-        f"- **Verdict: {_caveated('; '.join(verdicts), seeds, prof)}** "
-        f"(profile {prof}, {min(seeds)} seeds per run)",
+        f"- **Verdict: {verdict}** (profile {prof}, reading {reading.name}, "
+        f"{min(seeds)} seeds per run)",
     ]
 
 
-SAME_CORR = 0.9  # a conv-3 filter whose activations correlate this much: "identical"
-MOSTLY = 0.75  # "mostly identical, except a few filters": this share of the 64 or more
+def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
+    """(verdict, low, high) of claim 7 from the per-seed shares of identical filters."""
+    shares = np.asarray(shares, dtype=float)
+    shares = shares[~np.isnan(shares)]
+    if len(shares) == 0:
+        return "inconclusive", float("nan"), float("nan")
+    lo, hi = stats.bootstrap_ci(shares)
+    verdict = "supported" if lo >= MOSTLY else "not supported" if hi < MOSTLY else "inconclusive"
+    return verdict, lo, hi
 
 
 def _activation_claim(
     results: store.Store, claim: Claim, profile: str | None, reading: Reading
 ) -> list[str]:
+    from practicecli import similarity
+
     lines: list[str] = []
     verdicts: list[str] = []
+    seeds: set[int] = set()
     prof = "paper"
     for fid in claim.figure.split("+"):
         fig = experiments.get_figure(fid)
-        fr = analysis.load_figure_runs(results, fig, profile, seeds=[0], reading=reading)
-        gone = _missing(fig, fr)
-        if gone:
-            lines.append(f"- {fid}: " + gone[0].removeprefix("- **Verdict: inconclusive** "))
+        fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
+        panel = fig.panels[0]
+        one = fr.runs.get((panel.env, "one-step"))
+        if one is None:
+            lines.append(f"- {fid}: runs missing ({panel.env}/one-step)")
             continue
         prof = fr.profile
-        panel = fig.panels[0]
-        runs = fr.runs[(panel.env, panel.methods[0])]
-        act = analysis.activations(runs.run_dirs[0], runs.spec, seed=0)
-        corr = act.conv3_correlation
-        share = float(np.mean(corr >= SAME_CORR))
+        pooled = similarity.pool(one, fr.runs.get((panel.env, "base")))
+        verdict, lo, hi = claim7_verdict(pooled.shares)
+        seeds.add(len(one.seeds))
+        corr = pooled.correlations
+        ref = pooled.reference_share()
+        ref_words = (
+            f"{ref:.0%} of base DQN's filters >= {similarity.SAME_CORR} between initialisation "
+            "and after RL training"
+            if pooled.reference
+            else f"no base reference ({pooled.reference_missing})"
+        )
+        first = pooled.seeds[0]
         lines.append(
-            f"- {panel.env} ({fid}): conv-3 filter i vs filter i over {act.batch} states: "
-            f"correlation median {np.median(corr):.2f}, {share:.0%} of 64 filters >= "
-            f"{SAME_CORR}; linear CKA "
+            f"- {panel.env} ({fid}), {len(one.seeds)} one-step seeds pooled: share of live "
+            f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
+            f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
+            f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "
+            f"{pooled.dead} filters dead in both networks, excluded; reference: {ref_words}; "
+            "linear CKA (seed "
+            f"{first.seed}): "
             + ", ".join(
-                f"{k} {v:.3f} (untrained baseline {act.cka_random[k]:.3f})"
-                for k, v in act.cka.items()
+                f"{k} {v:.3f} (untrained {first.cka_untrained[k]:.3f})"
+                for k, v in first.cka.items()
             )
         )
-        verdicts.append(
-            f"{panel.env}: "
-            + ("supported" if share >= MOSTLY else "not supported")
-            + f" ({share:.0%} of conv-3 filters correlate >= {SAME_CORR}; needs {MOSTLY:.0%})"
-        )
+        verdicts.append(f"{panel.env}: {verdict}")
     if not verdicts:
         return [*lines, "- **Verdict: inconclusive** (no runs for either figure)"]
     partial = ["one of the two figures only"] if len(verdicts) < 2 else []
-    verdict = _caveated("; ".join(verdicts), set(), prof, partial)  # seed 0 by design
-    return [*lines, f"- **Verdict: {verdict}** (profile {prof}, seed 0)"]
+    verdict = _caveated("; ".join(verdicts), seeds, prof, partial)
+    return [*lines, f"- **Verdict: {verdict}** (profile {prof}, reading {reading.name})"]
 
 
 def build_report(
@@ -382,8 +496,8 @@ def build_report(
     out = [
         "# Does the thesis hold up?",
         "",
-        "Each claim in the thesis's words, the metric we use, our numbers with 95% "
-        "bootstrap intervals over seeds, and a verdict.",
+        "Each claim in the thesis's words, its rule (declared before the runs), our numbers "
+        "with 95% bootstrap intervals over seeds, and a verdict.",
         "",
         f"Reading of the open maze settings: `{r.name}` ({r.describe_overrides()}; "
         "`practice readings`). Runs of other readings are not used.",
@@ -396,21 +510,14 @@ def build_report(
             f"--profile quick`"
         )
     for claim in CLAIMS:
-        out += [
-            f"## Claim {claim.number} ({claim.figure})",
-            "",
-            f"> {claim.words}",
-            "",
-            f"Metric: {claim.metric}.",
-            "",
-        ]
-        handler = (
-            _maze_speed_claim
-            if claim.number in (1, 4)
-            else _activation_claim
-            if claim.number == 7
-            else _atari_claim
-        )
+        out += [f"## Claim {claim.number} ({claim.figure})", "", f"> {claim.words}", ""]
+        if claim.comparisons:
+            metrics = dict.fromkeys(c.metric for c in claim.comparisons)
+            out += ["Metrics: " + "; ".join(METRIC_WORDS[m] for m in metrics) + ".", ""]
+            out += ["Rule: " + "; ".join(c.rule() for c in claim.comparisons) + ".", ""]
+        else:
+            out += [f"Rule: {CLAIM7_RULE}.", ""]
+        handler = _activation_claim if claim.number == 7 else _compared_claim
         try:
             out += handler(results, claim, profile, r)
         except PracticeError as exc:

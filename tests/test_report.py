@@ -1,9 +1,275 @@
-"""How the report words a verdict: the numbers' verdict, made inconclusive by too few
-seeds or a shrunk profile, with each reason said once."""
+"""The report's verdict rules (report.CLAIMS), judged on hand-made episode rows written
+through the store: for every claim one case that must read "supported", one "not
+supported" and one "inconclusive". Then how a verdict is worded."""
 
 from __future__ import annotations
 
-from practicecli.report import _caveated
+import numpy as np
+import pytest
+
+from practicecli import report, store
+from practicecli.config import resolve, to_dict
+from practicecli.report import _caveated, claim7_verdict, difference_ci, judge
+
+SEEDS = range(5)
+
+
+# -- hand-made runs ------------------------------------------------------------------------
+
+
+def write_run(results, env, method, seed, returns, lengths, reading="careful", extra=0):
+    """One finished paper-profile run with these episode returns and lengths."""
+    spec = resolve(env, method, "paper", None, reading)
+    run = results.run_dir(spec, seed)
+    steps = np.cumsum(lengths)
+    rows = [
+        {
+            "env": env,
+            "method": method,
+            "config_hash": spec.config_hash,
+            "seed": seed,
+            "episode": i,
+            "env_step": int(steps[i]),
+            "env_interactions": int(steps[i]) + extra,
+            "return": float(r),
+            "length": int(lengths[i]),
+            "epsilon": 0.1,
+            "phase": 0,
+            "terminated": True,
+            "reading": spec.reading,
+            "kind": "train",
+        }
+        for i, r in enumerate(returns)
+    ]
+    store.write_table(run / store.EPISODES, rows, store.EPISODE_SCHEMA)
+    manifest = {
+        "run_id": run.name,
+        "env": env,
+        "method": method,
+        "seed": seed,
+        "status": "done",
+        "profile": "paper",
+        "reading": spec.reading,
+        "config_hash": spec.config_hash,
+        "spec": to_dict(spec),
+    }
+    store.write_json(run / store.MANIFEST, manifest)
+
+
+def maze(results, env, method, switches, reading="careful"):
+    """300 episodes per seed: -100 (100 moves) until the seed's switch, then +10 (10 moves)."""
+    for seed, switch in zip(SEEDS, switches, strict=True):
+        ret = np.where(np.arange(300) < switch, -100.0, 10.0)
+        write_run(results, env, method, seed, ret, np.where(ret < 0, 100, 10), reading)
+
+
+def atari(results, env, method, early, late, switch=50, extra=0, spread=0.0):
+    """200 games of 10,000 steps (the 2,000,000-step budget): ``early`` until game
+    ``switch``, then ``late``; seed k adds ``spread * (k - 2)`` to both."""
+    for seed in SEEDS:
+        off = spread * (seed - 2)
+        ret = np.where(np.arange(200) < switch, early + off, late + off)
+        write_run(results, env, method, seed, ret, np.full(200, 10_000), extra=extra)
+
+
+def verdict_of(results, number, reading="careful"):
+    claim = next(c for c in report.CLAIMS if c.number == number)
+    r = report.readings.get(reading)
+    lines = report._compared_claim(results, claim, None, r)
+    last = lines[-1]
+    assert last.startswith("- **Verdict: "), lines
+    return last.removeprefix("- **Verdict: ").split("** (")[0], lines
+
+
+@pytest.fixture
+def results(tmp_path):
+    s = store.Store(tmp_path / "r")
+    s.ensure_writable()
+    return s
+
+
+# -- the comparison rule itself ------------------------------------------------------------
+
+
+def test_judge_each_relation_on_hand_intervals():
+    assert judge("less", -5, -1) == "supported"
+    assert judge("less", 1, 5) == "not supported"
+    assert judge("less", -1, 1) == "inconclusive"
+    assert judge("less", -1, 0) == "inconclusive"  # touching 0 is not below it
+    assert judge("greater", 1, 5) == "supported"
+    assert judge("greater", -5, -1) == "not supported"
+    assert judge("greater", 0, 5) == "inconclusive"
+    assert judge("equal", -2, 2, margin=3) == "supported"
+    assert judge("equal", -3, 3, margin=3) == "supported"  # the margin is inclusive
+    assert judge("equal", 4, 9, margin=3) == "not supported"
+    assert judge("equal", -9, -4, margin=3) == "not supported"
+    assert judge("equal", -1, 5, margin=3) == "inconclusive"  # overlap is not equality
+    assert judge("equal", -5, 1, margin=3) == "inconclusive"
+    assert judge("less", float("nan"), 1) == "inconclusive"
+
+
+def test_difference_interval_of_medians_with_censored_seeds():
+    a = np.array([10.0, 11.0, 12.0, 13.0, 14.0])
+    b = np.array([np.inf] * 5)  # never reached
+    sa, sb, _, hi = difference_ci(a, b, "median")
+    assert sa == 12.0 and sb >= 1e299 and hi < 0  # earlier than never, by any resample
+    same = difference_ci(a, a + 0.0, "mean")
+    assert same[0] == same[1] == 12.0 and same[2] < 0 < same[3]
+    shifted = difference_ci(a + 100, a, "mean")
+    # seeds resampled within each sample: sd of the difference sqrt(2 * 2 / 5) = 0.89,
+    # so the interval is about 100 ± 1.75
+    assert 98.0 < shifted[2] < 100.0 < shifted[3] < 102.0
+
+
+def test_combine():
+    assert report.combine(["supported", "supported"]) == "supported"
+    assert report.combine(["supported", "inconclusive"]) == "inconclusive"
+    assert report.combine(["inconclusive", "not supported"]) == "not supported"
+    assert report.combine([]) == "inconclusive"
+
+
+# -- every claim: supported, not supported, inconclusive -----------------------------------
+
+
+@pytest.mark.parametrize(
+    ("one_step", "base", "want"),
+    [
+        ([30, 31, 32, 33, 34], [100, 101, 102, 103, 104], "supported"),
+        ([100, 101, 102, 103, 104], [30, 31, 32, 33, 34], "not supported"),
+        ([30, 60, 90, 120, 150], [40, 70, 100, 130, 160], "inconclusive"),
+    ],
+)
+def test_claim1(results, one_step, base, want):
+    maze(results, "maze8", "one-step", one_step)
+    maze(results, "maze8", "base", base)
+    got, lines = verdict_of(results, 1)
+    assert got == want
+    assert any("oracle" in ln and "11 episodes" in ln for ln in lines)  # careful: ep 11
+
+
+def test_claim1_never_reached_counts_as_later(results):
+    maze(results, "maze8", "one-step", [30, 31, 32, 33, 34])
+    maze(results, "maze8", "base", [300] * 5)  # base never reaches 0
+    assert verdict_of(results, 1)[0] == "supported"
+
+
+def test_claim4(results):
+    # supported: maze8 equal within ±30 episodes, maze16 iterative earlier than both
+    maze(results, "maze8", "iterative", [50, 51, 52, 53, 54])
+    maze(results, "maze8", "one-step", [52, 53, 54, 55, 56])
+    maze(results, "maze16", "iterative", [40, 41, 42, 43, 44])
+    maze(results, "maze16", "one-step", [150, 151, 152, 153, 154])
+    maze(results, "maze16", "base", [200, 201, 202, 203, 204])
+    assert verdict_of(results, 4)[0] == "supported"
+    # inconclusive: maze8 iterative spread so that the interval straddles the margin
+    maze(results, "maze8", "iterative", [20, 50, 80, 110, 140])
+    assert verdict_of(results, 4)[0] == "inconclusive"
+    # not supported: maze8 iterative 150 episodes later than one-step (outside ±30)
+    maze(results, "maze8", "iterative", [200, 201, 202, 203, 204])
+    assert verdict_of(results, 4)[0] == "not supported"
+
+
+def test_claim4_is_infeasible_under_literal(results):
+    for env in ("maze8", "maze16"):
+        for method in ("base", "one-step", "iterative"):
+            maze(results, env, method, [50, 51, 52, 53, 54], reading="literal")
+    got, _ = verdict_of(results, 4, reading="literal")
+    assert got.startswith("infeasible under reading literal (the thesis: iterative reaches 0")
+    assert "first reaches 0 after 204 episodes" in got
+    assert report.feasible(report.readings.get("careful"))
+    assert not report.feasible(report.readings.get("literal"))
+
+
+@pytest.mark.parametrize(
+    ("one_step_switch", "base_switch", "want"),
+    [(20, 120, "supported"), (120, 20, "not supported"), (60, 60, "inconclusive")],
+)
+def test_claim2(results, one_step_switch, base_switch, want):
+    for env, low, high in (("pong", -20.0, 10.0), ("freeway", 5.0, 30.0)):
+        atari(results, env, "one-step", low, high, switch=one_step_switch, spread=1.0)
+        atari(results, env, "base", low, high, switch=base_switch, spread=1.0)
+    assert verdict_of(results, 2)[0] == want
+
+
+@pytest.mark.parametrize(
+    ("one_step_late", "base_late", "spread", "want"),
+    [
+        (40.0, 15.0, 1.0, "supported"),
+        (15.0, 40.0, 1.0, "not supported"),
+        (20.0, 20.5, 4.0, "inconclusive"),
+    ],
+)
+def test_claim3(results, one_step_late, base_late, spread, want):
+    atari(results, "breakout", "one-step", 2.0, one_step_late, spread=spread)
+    atari(results, "breakout", "base", 2.0, base_late, spread=spread)
+    got, lines = verdict_of(results, 3)
+    assert got == want
+    levels = next(ln for ln in lines if "convergence levels" in ln)
+    assert f"one-step {one_step_late:.1f}" in levels and f"base {base_late:.1f}" in levels
+
+
+def claim5_runs(results, it_breakout, it_freeway_early, it_freeway_late):
+    atari(results, "breakout", "iterative", 2.0, it_breakout, spread=1.0)
+    atari(results, "breakout", "one-step", 2.0, 20.0, spread=1.0)
+    atari(results, "breakout", "base", 2.0, 15.0, spread=1.0)
+    atari(
+        results, "freeway", "iterative", it_freeway_early, it_freeway_late, switch=100, spread=0.2
+    )
+    atari(results, "freeway", "one-step", 10.0, 30.0, switch=100, spread=0.2)
+    atari(results, "freeway", "base", 5.0, 25.0, switch=100, spread=0.2)
+
+
+def test_claim5(results):
+    # breakout: iterative above both; freeway: an early dip, then the same final return
+    # (range of the curves 2..30: margin 2.8)
+    claim5_runs(results, 25.0, 4.0, 30.5)
+    assert verdict_of(results, 5)[0] == "supported"
+    claim5_runs(results, 10.0, 4.0, 30.5)  # breakout iterative below one-step
+    assert verdict_of(results, 5)[0] == "not supported"
+    claim5_runs(results, 25.0, 4.0, 36.0)  # freeway final 6 above one-step: margin 3.2
+    assert verdict_of(results, 5)[0] == "not supported"
+    claim5_runs(results, 25.0, 4.0, 32.9)  # 2.9 above, margin 2.89: the interval straddles
+    assert verdict_of(results, 5)[0] == "inconclusive"
+
+
+def claim6_runs(results, shared_early, shared_late, shared_extra):
+    for env in ("breakout", "freeway"):
+        atari(results, env, "shared", shared_early, shared_late, switch=100, spread=0.2,
+              extra=shared_extra)  # fmt: skip
+        atari(results, env, "iterative", 10.0, 30.0, switch=100, spread=0.2, extra=100_000)
+
+
+def test_claim6(results):
+    claim6_runs(results, 5.0, 30.0, 0)
+    got, lines = verdict_of(results, 6)
+    assert got == "supported"
+    assert any("interactions" in ln and "**supported**" in ln for ln in lines)
+    claim6_runs(results, 5.0, 30.0, 200_000)  # more interactions than iterative
+    assert verdict_of(results, 6)[0] == "not supported"
+    claim6_runs(results, 10.0, 30.0, 0)  # not slower at first: equal early returns
+    assert verdict_of(results, 6)[0] == "inconclusive"
+
+
+def test_claim7_rule_on_per_seed_shares():
+    assert claim7_verdict(np.array([0.9, 0.92, 0.95, 0.91, 0.93]))[0] == "supported"
+    assert claim7_verdict(np.array([0.1, 0.2, 0.15, 0.05, 0.12]))[0] == "not supported"
+    assert claim7_verdict(np.array([0.5, 0.95, 0.7, 0.99, 0.8]))[0] == "inconclusive"
+    assert claim7_verdict(np.array([np.nan]))[0] == "inconclusive"
+    assert claim7_verdict(np.array([0.75] * 5))[0] == "supported"  # at the bar counts
+
+
+def test_the_report_prints_every_rule(results):
+    maze(results, "maze8", "one-step", [30, 31, 32, 33, 34])
+    maze(results, "maze8", "base", [100, 101, 102, 103, 104])
+    text = report.build_report(results, reading=report.readings.get("careful"))
+    assert text.count("Rule: ") == 7
+    assert "Rule: maze8: time of one-step < base." in text
+    assert "maze8: time of iterative ≈ one-step (difference within ±10% of the RL budget)" in text
+    assert text.count("**Verdict:") == 7
+    assert "Claim 1 (fig5.5)\n\n> practice with DQN" in text.replace("## ", "")
+
+
+# -- wording -------------------------------------------------------------------------------
 
 
 def test_a_paper_verdict_on_five_seeds_stands():
@@ -26,7 +292,6 @@ def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
     assert _caveated("inconclusive (intervals overlap)", {3}, "quick") == (
         "inconclusive (only 3 seeds, shrunk profile `quick`, intervals overlap)"
     )
-    # two panels' verdicts joined: not folded, each keeps its own words
     both = "supported (8x8: comparable); inconclusive (16x16: intervals overlap)"
     assert _caveated(both, {5}, "quick") == (
         f"inconclusive (shrunk profile `quick`); the numbers lean: {both}"

@@ -74,7 +74,7 @@ def test_moving_average_counts_only_full_windows():
 
 
 def test_linear_cka_hand_values():
-    from practicecli.analysis import linear_cka
+    from practicecli.similarity import linear_cka
 
     rng = np.random.default_rng(0)
     x = rng.normal(size=(50, 6))
@@ -88,11 +88,12 @@ def test_linear_cka_hand_values():
 
 
 def test_filter_dissimilarity_hand_values():
-    from practicecli.analysis import filter_dissimilarity
+    from practicecli.similarity import filter_dissimilarity
 
     base = np.array([[[0.0, 1.0], [2.0, 3.0]]])
     maps_a = np.concatenate([base, base, base, np.zeros((1, 2, 2))])
     maps_b = np.concatenate([2 * base + 1, -base, np.zeros((1, 2, 2)), np.zeros((1, 2, 2))])
     d = filter_dissimilarity(maps_a, maps_b)
-    # same up to scale: 0; negated: 2; dead in one only: 1; dead in both: 0
-    assert d.tolist() == pytest.approx([0.0, 2.0, 1.0, 0.0])
+    # same up to scale: 0; negated: 2; dead in one only: 1; dead in both: nothing to
+    # compare (NaN), not "identical"
+    assert d[:3].tolist() == pytest.approx([0.0, 2.0, 1.0]) and np.isnan(d[3])
