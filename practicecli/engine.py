@@ -243,6 +243,8 @@ class Engine:
         self._update_fns: tuple[Any, Any] | None = None  # built at the first update
         self._compiled = False  # whether _update_fns are torch.compile'd
         self._env_seeded = False
+        # torch threads and compile decision, fixed when the run starts (resumes keep them)
+        self.arithmetic: dict[str, Any] | None = None
         self._last_ckpt = time.monotonic()
         self._ckpt_position: tuple[int, ...] | None = None
         self._checkpoints_written = 0  # in this process (for fault injection)
@@ -287,6 +289,27 @@ class Engine:
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
         self._maybe_resume()
+        if self.arithmetic is None:  # a new run: what it computes with, for good
+            self.arithmetic = {
+                "torch_threads": torch.get_num_threads(),
+                "compile": self.compile_wanted(),
+            }
+        threads = int(self.arithmetic["torch_threads"])
+        if threads != torch.get_num_threads():
+            self.reporter.note(
+                f"{self.run_dir.name}: resumes with the {threads} torch thread(s) it started "
+                f"with, not {torch.get_num_threads()} (rows depend on the thread count)"
+            )
+        compiled = bool(self.arithmetic["compile"])
+        if compiled != compile_wanted(self.spec):
+            self.reporter.note(
+                f"{self.run_dir.name}: resumes with the DQN update "
+                f"{'compiled' if compiled else 'eager'} as it started (compile={self.spec.compile})"
+            )
+        with torch_threads(threads):
+            return self._run()
+
+    def _run(self) -> RunResult:
         if self.counters.phase == 0 and self.counters.phase_progress == 0:
             self._snapshot("initial")  # the networks as initialised (claim 7's reference)
         self._write_manifest("running")
@@ -566,6 +589,10 @@ class Engine:
         return losses.huber(q, y, d.huber_delta)
 
     def compile_wanted(self) -> bool:
+        """Whether the update is compiled: decided when the run starts and kept through
+        every resume (compiled and eager arithmetic differ in the last bits)."""
+        if self.arithmetic is not None:
+            return bool(self.arithmetic["compile"])
         return compile_wanted(self.spec)
 
     def _make_update_fns(self) -> tuple[Any, Any]:
@@ -688,6 +715,7 @@ class Engine:
             "counters": asdict(c),
             "device": str(self.device),
             "torch_threads": torch.get_num_threads(),  # the CPU kernels' summation order
+            "arithmetic": self.arithmetic,  # threads and compile, as the run started
             "versions": store.versions(),
             "git_commit": store.git_commit(),
             "wall_s": round(self._wall(), 3),
@@ -738,6 +766,7 @@ class Engine:
             "rl_opt": self.rl_opt.state_dict(),
             "frozen": self.frozen,
             "frozen_networks": self.frozen_networks,
+            "arithmetic": self.arithmetic,
             "loss_acc": {k: (float(v.item()), self._loss_n[k]) for k, v in self._loss_sum.items()},
             "replay": _tensors(self.replay.state_dict()),
             "rng": {
@@ -768,6 +797,7 @@ class Engine:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.counters = Counters(**state["counters"])
+        self.arithmetic = state.get("arithmetic")
         self.rows = list(state["rows"])
         self.step_rows = list(state["step_rows"])
         if state["frozen"]:

@@ -144,7 +144,6 @@ def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path
     while not list(store.glob("runs/*/_manifest.json")):  # the engine is running
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
-    time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr[-2000:]
@@ -191,11 +190,19 @@ def test_a_locked_run_is_skipped_or_waited_for(references, tmp_path):
             stderr=subprocess.PIPE,
             text=True,
         )
-        time.sleep(6)
+        # Handshake: the waiter says it is waiting (stderr) before the holder lets go,
+        # however long it takes to import torch and reach the lock on a loaded machine.
+        assert waiter.stderr is not None
+        seen = []
+        for line in waiter.stderr:
+            seen.append(line)
+            if "waiting" in line:
+                break
+        assert any("waiting" in ln for ln in seen), "".join(seen)
         assert waiter.poll() is None  # still waiting for the lock
         holder.kill()  # the kernel drops a dead holder's lock
-        _, err = waiter.communicate(timeout=300)
-        assert waiter.returncode == 0 and "waiting" in err
+        _, rest = waiter.communicate(timeout=300)
+        assert waiter.returncode == 0, "".join(seen) + rest
     finally:
         holder.kill()
     assert_same_rows(references["base"], store)
@@ -215,3 +222,61 @@ def test_two_processes_on_one_store_run_each_run_once(references, tmp_path):
     )
     assert statuses in (["done", "locked"], ["done", "skipped"])
     assert_same_rows(references["base"], store)
+
+
+def _run_cli(
+    results: Path, *args: str, fault: str | None = None
+) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "practicecli", "run", "fig5.5", "--method", "base", *args]
+    cmd += ["--profile", "smoke", "--device", "cpu", "--results-dir", str(results)]
+    environ = {
+        k: v for k, v in os.environ.items() if k not in ("PRACTICECLI_FAULT", "PRACTICE_WORKERS")
+    }
+    if fault:
+        environ["PRACTICECLI_FAULT"] = fault
+    return subprocess.run(cmd, env=environ, capture_output=True, text=True, timeout=900)
+
+
+def _seed0_rows(results: Path) -> dict[str, pd.DataFrame]:
+    (run,) = (results / "runs").glob("*-s0")
+    return {f: pd.read_parquet(run / f) for f in ("episodes.parquet", "_steps.parquet")}
+
+
+def test_a_run_started_in_a_one_thread_worker_resumes_alone_with_one_thread(tmp_path):
+    """A run starts in a 1-thread local worker (--workers 2 on 2 cores) and is killed
+    mid-training; it is then resumed as the only run (in the driver, which would use
+    every core): it computes with the 1 thread it started with, and every row equals an
+    uninterrupted 1-thread run's."""
+    ref, store = tmp_path / "ref", tmp_path / "store"
+    r = _run_cli(ref, "--seeds", "1", "--workers", "1", "--threads-per-run", "1")
+    assert r.returncode == 0, r.stderr
+    r = _run_cli(store, "--seeds", "1", "--workers", "2", fault="CHECKPOINT@train:50,KILL@train:70")
+    assert r.returncode == 1 and "worker process died" in r.stderr, r.stderr
+    (manifest,) = (store / "runs").glob("*-s0/_manifest.json")
+    import json
+
+    assert json.loads(manifest.read_text())["arithmetic"]["torch_threads"] == 1
+    r = _run_cli(store, "--seeds", "1")  # the lone run: in the driver, 2 threads by default
+    assert r.returncode == 0, r.stderr
+    assert "resuming" in r.stderr
+    assert "resumes with the 1 torch thread(s) it started with, not 2" in r.stderr
+    a, b = _seed0_rows(ref), _seed0_rows(store)
+    for name in a:
+        pd.testing.assert_frame_equal(a[name], b[name], check_exact=True)
+
+
+def test_a_compiled_run_resumes_compiled(tmp_path):
+    """A run started with --compile on and killed resumes compiled although the resuming
+    command says --compile off; its rows equal an uninterrupted compiled run's."""
+    ref, store = tmp_path / "ref", tmp_path / "store"
+    one = ("--seeds", "1", "--workers", "1", "--threads-per-run", "1")
+    r = _run_cli(ref, *one, "--compile", "on")
+    assert r.returncode == 0, r.stderr
+    r = _run_cli(store, *one, "--compile", "on", fault="CHECKPOINT@train:60,KILL@train:80")
+    assert r.returncode == -signal.SIGKILL
+    r = _run_cli(store, *one, "--compile", "off")
+    assert r.returncode == 0, r.stderr
+    assert "resumes with the DQN update compiled as it started (compile=off)" in r.stderr
+    a, b = _seed0_rows(ref), _seed0_rows(store)
+    for name in a:
+        pd.testing.assert_frame_equal(a[name], b[name], check_exact=True)
