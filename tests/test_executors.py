@@ -204,6 +204,50 @@ def loopback(address: str) -> bool:
     return host in ("127.0.0.1", "::1", "::ffff:127.0.0.1")
 
 
+def ray_processes() -> set[int]:
+    out = subprocess.run(["pgrep", "-f", "raylet|gcs_server"], capture_output=True, text=True)
+    return {int(p) for p in out.stdout.split()}
+
+
+def test_the_clis_private_ray_listens_on_loopback_and_is_shut_down(one_worker, tmp_path):
+    """`--executor ray` without --address starts its own Ray: every socket it listens on
+    is on 127.0.0.1 (sampled with ss -ltn while it runs), nothing of it is left after,
+    and its rows equal the local executor's."""
+    import threading
+
+    root = tmp_path / "R"
+    before, procs_before = listening(), ray_processes()
+    seen: set[str] = set()
+    cmd = [sys.executable, "-m", "practicecli", "run", *BASE, "--results-dir", str(root)]
+    proc = subprocess.Popen(
+        [*cmd, "--executor", "ray", "--cpus-per-run", "1"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"},
+    )
+
+    def sample() -> None:
+        while proc.poll() is None:
+            seen.update(listening() - before)
+            time.sleep(0.1)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    out, err = proc.communicate(timeout=600)
+    sampler.join(timeout=5)
+    assert proc.returncode == 0, err
+    assert "Ray, device cpu" in out
+    assert seen, "no listening socket was seen while Ray ran"
+    assert all(loopback(a) for a in seen), f"Ray listened beyond loopback: {sorted(seen)}"
+    deadline = time.monotonic() + 60  # ray.shutdown() returns before its processes exit
+    while time.monotonic() < deadline and (listening() - before or ray_processes() - procs_before):
+        time.sleep(0.2)
+    assert listening() - before == set(), "a listener outlived the command"
+    assert ray_processes() - procs_before == set(), "Ray processes outlived the command"
+    assert_same(one_worker, root)
+
+
 @pytest.fixture(scope="module")
 def ray_on_loopback():
     # Read when Ray is imported: without it Ray swaps 127.0.0.1 for this machine's address.
