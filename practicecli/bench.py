@@ -32,11 +32,33 @@ def _peak_rss_bytes() -> int:
 
 
 def machine() -> dict[str, Any]:
+    """What a figure was measured on: CPU model and the flags that change kernel speed
+    (AVX2, AVX-512, AVX-512 bf16, AMX), cores, threads, torch, GPU, and the date."""
+    model, flags = platform.processor() or platform.machine(), set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and model in ("", platform.machine()):
+                    model = value.strip()
+                elif key.strip() == "flags":
+                    flags = set(value.split())
+                    break
+    except OSError:
+        pass
+    import os
+
     return {
-        "cpu": platform.processor() or platform.machine(),
+        "cpu": model,
+        "avx2": "avx2" in flags,
+        "avx512": "avx512f" in flags,
+        "avx512_bf16": "avx512_bf16" in flags,
+        "amx": "amx_tile" in flags,
+        "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
         "threads": torch.get_num_threads(),
         "torch": torch.__version__,
         "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
+        "date": time.strftime("%Y-%m-%d"),
     }
 
 

@@ -1119,6 +1119,20 @@ def bench_update(
     _print_bench([row], as_json, f"DQN update, {env}")
 
 
+@bench_app.command("memory")
+@_handle
+def bench_memory(
+    seeds: Annotated[int, typer.Option("--seeds", help="Seeds of the whole plan.")] = 2,
+    as_json: JsonOpt = False,
+) -> None:
+    """Peak resident memory of the largest single smoke run and of `practice run all
+    --seeds N --profile smoke` in one process (memory must not grow across runs)."""
+    from practicecli.bench_memory import bench_memory as measure
+
+    _check_counts(("--seeds", seeds))
+    _print_bench([measure(seeds)], as_json, "peak resident memory")
+
+
 def _check_env(env: str) -> None:
     from practicecli.config import ENVS
 
