@@ -19,6 +19,7 @@ never duplicated. SIGINT and SIGTERM checkpoint at the next step and stop
 from __future__ import annotations
 
 import contextlib
+import gc
 import io
 import logging
 import os
@@ -342,6 +343,21 @@ class Engine:
             wall_s=self._wall(),
             final_return=float(np.mean(last)) if last else None,
         )
+
+    def close(self) -> None:
+        """Free everything the run holds (networks, optimizers, memories, environments,
+        compiled graphs), so that a process running many runs, one after another, does
+        not keep them: the engine's bound methods in ``_update_fns`` form a reference
+        cycle that only the cyclic collector frees, and dynamo's caches keep compiled
+        graphs (and through them the networks) until reset. The engine is unusable after."""
+        for env in (self.__dict__.get("env"), self.__dict__.get("_eval_env")):
+            if env is not None:
+                with contextlib.suppress(Exception):
+                    env.close()
+        if self.__dict__.get("_compiled"):
+            torch.compiler.reset()
+        self.__dict__.clear()
+        gc.collect()
 
     def _checkpoint_after(self, index: int, phase: Phase) -> bool:
         mode = self.spec.checkpoint_phase_ends
@@ -1035,6 +1051,8 @@ def run_one(
             message = disk_error(exc, run_dir)
             engine.write_failure(message)
             raise RunFailure(message) from None
+        finally:
+            engine.close()
     finally:
         lock.release()
 

@@ -165,10 +165,18 @@ def iqm(scores: np.ndarray) -> float:
     return float(stats.trim_mean(s, 0.25)) if len(s) else float("nan")
 
 
-def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
-    """P(X > Y) + ½ P(X = Y) over all n·m pairs: the Mann-Whitney U statistic / (n m)."""
+def _finite_pairs(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both samples without NaN (a seed with no score): the NaN policy of the estimate
+    and of its interval, which must agree."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
+    return x[~np.isnan(x)], y[~np.isnan(y)]
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) + ½ P(X = Y) over all n·m pairs: the Mann-Whitney U statistic / (n m).
+    Seeds without a score (NaN) are left out of both samples; none left gives NaN."""
+    x, y = _finite_pairs(x, y)
     if len(x) == 0 or len(y) == 0:
         return float("nan")
     u = stats.mannwhitneyu(x, y, alternative="two-sided").statistic
@@ -178,9 +186,9 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
 def probability_of_improvement_ci(
     x: np.ndarray, y: np.ndarray, seed: int = BOOTSTRAP_SEED
 ) -> tuple[float, float]:
-    """95% bootstrap interval of P(X > Y), resampling each sample's seeds independently."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
+    """95% bootstrap interval of P(X > Y), resampling each sample's seeds independently;
+    NaN seeds are left out, as in ``probability_of_improvement``."""
+    x, y = _finite_pairs(x, y)
     if len(x) < 2 or len(y) < 2:
         p = probability_of_improvement(x, y)
         return (p, p)

@@ -97,3 +97,15 @@ def test_filter_dissimilarity_hand_values():
     # same up to scale: 0; negated: 2; dead in one only: 1; dead in both: nothing to
     # compare (NaN), not "identical"
     assert d[:3].tolist() == pytest.approx([0.0, 2.0, 1.0]) and np.isnan(d[3])
+
+
+def test_probability_of_improvement_and_its_interval_leave_out_nan_seeds_alike():
+    x = np.array([3.0, 4.0, np.nan, 5.0])
+    y = np.array([1.0, 4.0, 2.0])
+    # pairs of the 3 scored seeds of x with the 3 of y: (3>1, 3>2), (4>1, 4=4, 4>2),
+    # (5 > all three): 7 wins and 1 tie over 9 pairs
+    assert stats.probability_of_improvement(x, y) == pytest.approx(7.5 / 9)
+    lo, hi = stats.probability_of_improvement_ci(x, y)
+    lo2, hi2 = stats.probability_of_improvement_ci(x[~np.isnan(x)], y)
+    assert (lo, hi) == (lo2, hi2) and lo <= 7.5 / 9 <= hi
+    assert np.isnan(stats.probability_of_improvement(np.array([np.nan]), y))
