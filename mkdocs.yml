@@ -1,0 +1,34 @@
+site_name: practicecli
+site_description: Reproduce the 'Practice' DQN thesis (Kancharla, 2019)
+docs_dir: docs
+strict: true
+theme:
+  name: material
+nav:
+  - Home: index.md
+  - The thesis and our reading: methods.md
+  - Readings: readings.md
+  - Results: results.md
+  - Reproduction guide: reproduce.md
+  - Performance: performance.md
+  - Reliability and resume: reliability.md
+  - Running on a cluster: cluster.md
+  - The results store: store.md
+  - Architecture: architecture.md
+  - Extending: extending.md
+  - Atari: atari.md
+  - Dated pages:
+      - Quick samples, 2026-12-15/16: results-2026-12-16.md
+      - Quick report, 2026-12-16: quick/report.md
+      - Quick fig6.1, 2026-12-16: quick/fig6.1.md
+      - Quick table5.1, 2026-12-16: quick/table5.1.md
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
+validation:
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
