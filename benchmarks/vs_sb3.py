@@ -7,8 +7,12 @@ Each round runs, one after the other and each in a fresh process (so that one's 
 and allocator do not weigh on the next): ours at fp32 (``practice bench throughput``,
 whose ``--compile auto`` compiles the update as a paper Breakout run does), ours at
 fp32 with ``--compile off`` (the eager engine, unless ``--no-eager``), SB3's DQN, and
-ours with ``--precision bf16`` (compiled). The figure is env steps per second
-after learning starts, on the same settings (Table 5.2): replay 100,000, learning
+ours with ``--precision bf16`` (compiled). Both clocks start at the same event, just
+before the first learning update (SB3: at env step 10,000, its first update comes with
+the next rollout; ours: at the end of the env step before the first update), so ours
+includes the one-off compile of the update, which is also reported on its own
+(``ours_first_update_s``) with the rate after it. The figure is env steps per second
+from the first update on, on the same settings (Table 5.2): replay 100,000, learning
 starts at 10,000 steps, one update of a minibatch of 64 every 4 steps, target network
 synced every 10,000 steps, RMSprop (lr 1e-4, alpha 0.99, eps 1e-8), Huber loss,
 gamma 0.99, epsilon linear from 1 to 0.1 over 1,000,000 steps, the Nature-DQN network,
@@ -23,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import statistics
 import subprocess
 import sys
@@ -130,20 +133,34 @@ def main() -> None:
             row = _run_json(cmd)
             runs[name].append(row)
             print(f"round {r + 1} {name}: {row['sps_after_learning_starts']} sps", flush=True)
-    med = {
-        k: statistics.median(row["sps_after_learning_starts"] for row in v) for k, v in runs.items()
+
+    def clock(name: str, row: dict) -> float:  # the symmetric clock of each side
+        return row["sps_after_learning_starts" if name == "sb3" else "sps_from_first_update"]
+
+    med = {k: statistics.median(clock(k, row) for row in v) for k, v in runs.items()}
+    after = {
+        k: statistics.median(row["sps_after_learning_starts"] for row in v)
+        for k, v in runs.items()
+        if k != "sb3"
     }
+    compile_s = {
+        k: statistics.median(row["first_update_s"] for row in v)
+        for k, v in runs.items()
+        if k != "sb3"
+    }
+    from practicecli.bench import machine
+
     result = {
         "bench": "vs_sb3",
         "env": "breakout",
         "steps": args.steps,
         "rounds": args.rounds,
-        "median_sps_after_learning_starts": med,
+        "clock": "from just before the first learning update, on both sides",
+        "median_sps_from_first_update": med,
         "ratio_fp32_vs_sb3": round(med["ours_fp32"] / med["sb3"], 2),
-        "machine": {
-            "cpu": platform.processor() or platform.machine(),
-            "python": sys.version.split()[0],
-        },
+        "ours_first_update_s": compile_s,
+        "ours_median_sps_after_first_update": after,
+        "machine": {**machine(), "python": sys.version.split()[0]},
         "runs": runs,
     }
     if "ours_bf16" in med:

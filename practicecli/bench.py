@@ -480,6 +480,8 @@ def bench_throughput(
         "batch_size": spec.dqn.batch_size,
         "replay_capacity": spec.dqn.replay_capacity,
         "sps_after_learning_starts": round(after / (t1 - clock.t_mark), 1),
+        # from just before the first update (its compile included), as SB3's clock runs
+        "sps_from_first_update": round((after + 1) / (t1 - clock.t_before), 1),
         "sps_overall": round(result.env_steps / (t1 - t0), 1),
         "first_update_s": round(clock.t_mark - clock.t_before, 4),
         "wall_s": round(t1 - t0, 1),
