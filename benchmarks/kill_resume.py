@@ -26,7 +26,14 @@ from pathlib import Path
 import pandas as pd
 
 
-def command(target: str, results: Path, profile: str, interval: float) -> list[str]:
+def command(
+    target: str, results: Path, profile: str, interval: float, method: str | None
+) -> list[str]:
+    only = ["--method", method] if method else []
+    return [*_base(target, results, profile, interval), *only]
+
+
+def _base(target: str, results: Path, profile: str, interval: float) -> list[str]:
     return [
         sys.executable,
         "-m",
@@ -56,13 +63,17 @@ def main() -> None:
     ap.add_argument("--max-delay", type=float, default=90.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--work", type=Path, default=None, help="keep the stores here")
+    ap.add_argument("--method", default=None, help="only this method's run")
+    ap.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = ap.parse_args()
     rng = random.Random(args.seed)
     work = args.work or Path(tempfile.mkdtemp(prefix="kill-resume-"))
     ref, killed = work / "ref", work / "killed"
     t0 = time.monotonic()
     subprocess.run(
-        command(args.target, ref, args.profile, args.interval), check=True, capture_output=True
+        command(args.target, ref, args.profile, args.interval, args.method),
+        check=True,
+        capture_output=True,
     )
     ref_s = time.monotonic() - t0
     kills = []
@@ -72,7 +83,7 @@ def main() -> None:
         log = work / f"attempt{len(kills)}.log"
         with open(log, "w") as fh:
             proc = subprocess.Popen(
-                command(args.target, killed, args.profile, args.interval),
+                command(args.target, killed, args.profile, args.interval, args.method),
                 stdout=subprocess.DEVNULL,
                 stderr=fh,
             )
@@ -85,7 +96,9 @@ def main() -> None:
         resumed = [ln.strip() for ln in log.read_text().splitlines() if "resuming" in ln]
         kills.append({"after_s": round(delay, 1), "rc": proc.returncode, "resumed": resumed})
     final = subprocess.run(
-        command(args.target, killed, args.profile, args.interval), capture_output=True, text=True
+        command(args.target, killed, args.profile, args.interval, args.method),
+        capture_output=True,
+        text=True,
     )
     killed_s = time.monotonic() - t1
     runs = []
@@ -106,21 +119,27 @@ def main() -> None:
                 **same,
             }
         )
-    print(
-        json.dumps(
-            {
-                "target": args.target,
-                "profile": args.profile,
-                "kills": kills,
-                "final_rc": final.returncode,
-                "uninterrupted_s": round(ref_s),
-                "killed_total_s": round(killed_s),
-                "runs": runs,
-                "identical": all(r["episodes.parquet"] and r["_steps.parquet"] for r in runs),
-            },
-            indent=2,
-        )
-    )
+    from practicecli.bench import machine
+    from practicecli.store import git_commit
+
+    result = {
+        "target": args.target,
+        "profile": args.profile,
+        "method": args.method,
+        "machine": machine(),
+        "git_commit": git_commit(),
+        "kills": kills,
+        "final_rc": final.returncode,
+        "uninterrupted_s": round(ref_s),
+        "killed_total_s": round(killed_s),
+        "runs": runs,
+        "identical": all(r["episodes.parquet"] and r["_steps.parquet"] for r in runs),
+    }
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
 
 
 if __name__ == "__main__":
