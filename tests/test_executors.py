@@ -107,7 +107,10 @@ def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None
         holders = [h["pid"] for h in found if h and "pid" in h]
     assert len(holders) == 2, "both runs should be going"
     assert driver.pid not in holders  # the runs are in the workers
-    time.sleep(2)  # into training (each run has about 30 s to go)
+    # Both engines have started (each writes its manifest first), however loaded the
+    # machine: the signal then finds both runs in progress (each has ~30 s to go).
+    while time.monotonic() < deadline and len(list(runs.glob("maze8-*/_manifest.json"))) < 2:
+        time.sleep(0.1)
     driver.send_signal(getattr(signal, sig))
     _, stderr = driver.communicate(timeout=120)
     if sig == "SIGINT":
