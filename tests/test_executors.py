@@ -107,10 +107,21 @@ def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None
         holders = [h["pid"] for h in found if h and "pid" in h]
     assert len(holders) == 2, "both runs should be going"
     assert driver.pid not in holders  # the runs are in the workers
-    # Both engines have started (each writes its manifest first), however loaded the
-    # machine: the signal then finds both runs in progress (each has ~30 s to go).
-    while time.monotonic() < deadline and len(list(runs.glob("maze8-*/_manifest.json"))) < 2:
+
+    # Both engines have started or resumed (each writes "running" into its manifest
+    # first), however loaded the machine: the signal then finds both runs in progress.
+    def running() -> int:
+        found = 0
+        for m in runs.glob("maze8-*/_manifest.json"):
+            try:
+                found += json.loads(m.read_text())["status"] == "running"
+            except (json.JSONDecodeError, KeyError):
+                pass
+        return found
+
+    while time.monotonic() < deadline and running() < 2:
         time.sleep(0.1)
+    assert running() == 2, "both engines should be running"
     driver.send_signal(getattr(signal, sig))
     _, stderr = driver.communicate(timeout=120)
     if sig == "SIGINT":
