@@ -6,6 +6,7 @@ that everything it starts listens on 127.0.0.1, and shuts it down itself.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import secrets
@@ -113,10 +114,8 @@ def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None
     def running() -> int:
         found = 0
         for m in runs.glob("maze8-*/_manifest.json"):
-            try:
+            with contextlib.suppress(json.JSONDecodeError, KeyError):
                 found += json.loads(m.read_text())["status"] == "running"
-            except (json.JSONDecodeError, KeyError):
-                pass
         return found
 
     while time.monotonic() < deadline and running() < 2:
