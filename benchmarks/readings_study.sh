@@ -2,12 +2,16 @@
 # The readings study (docs/readings.md): two chains of 1-thread runs side by side on a
 # 2-core CPU, decision-critical runs first. Rows equal those of the default
 # `practice run ... --seeds 8 --profile quick --reading R` (two 1-thread workers).
-# Usage: bash benchmarks/readings_study.sh STORE   (then: practice export --results-dir
-# STORE --to evidence/readings --snapshots none)
+# Usage: bash benchmarks/readings_study.sh STORE [CODE]
+#   STORE: the results store; CODE: a checkout to run (default: this one). Pin CODE to a
+#   commit (`git worktree add CODE <commit>`) so that editing this checkout while the
+#   study runs does not change the code of the runs still to come.
+# Then: practice export --results-dir STORE --to evidence/readings --snapshots none
 set -u
-store=${1:?usage: readings_study.sh STORE}
-run() { practice run "$@" --profile quick --workers 1 --threads-per-run 1 --device cpu \
-  --results-dir "$store"; }
+store=${1:?usage: readings_study.sh STORE [CODE]}
+code=${2:-$(cd "$(dirname "$0")/.." && pwd)}
+run() { PYTHONPATH="$code" python -m practicecli run "$@" --profile quick --workers 1 \
+  --threads-per-run 1 --device cpu --results-dir "$store"; }
 chain_a() {
   run fig5.5 --seeds 8 --reading careful --method base
   run fig5.5 --seeds 8 --reading careful --method one-step
