@@ -7,6 +7,7 @@ in exactly one place, ``_handle``.
 from __future__ import annotations
 
 import collections
+import contextlib
 import functools
 import json
 import sys
@@ -47,9 +48,64 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # docstrings reflow: a single line break is a space
 )
-out = Console()
+
+
+class _Console(Console):
+    def on_broken_pipe(self) -> None:
+        """`practice show fig5.5 | head`: the reader closed the pipe, having what it
+        wanted; not a run-time failure (rich's default exits 1)."""
+        import os
+
+        self.quiet = True
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        raise SystemExit(0)
+
+
+out = _Console()
 err = Console(stderr=True)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from practicecli import __version__
+
+        out.print(f"practicecli {__version__}", markup=False, highlight=False)
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
+) -> None:
+    """Reproduce the figures and claims of the 'Practice' DQN thesis (Kancharla, 2019)."""
+
+
+def _plain_metavar(self: Any, ctx: Any) -> str | None:
+    """Help screens: no type after a flag, and TEXT / N / PATH placeholders instead of
+    Python's type names (`<bool>`, `<list[str]>`) that Typer >= 0.26 prints."""
+    if getattr(self, "metavar", None) is not None:
+        return str(self.metavar)
+    if getattr(self, "is_flag", False):
+        return None
+    shown = str(self.display_type(ctx)).strip("<>")
+    many = shown.startswith("list[") or getattr(self, "nargs", 1) != 1
+    shown = shown.removeprefix("list[").removesuffix("]")
+    word = {"int": "N", "float": "X", "path": "PATH", "bool": "", "str": "TEXT"}.get(shown, "TEXT")
+    return f"{word}..." if many else word
+
+
+try:  # a cosmetic hook into Typer's help rendering; without it help still works
+    from typer.core import TyperArgument, TyperOption
+
+    TyperOption.display_type_rich = _plain_metavar  # type: ignore[method-assign]
+    TyperArgument.display_type_rich = _plain_metavar  # type: ignore[method-assign]
+except (ImportError, AttributeError):  # pragma: no cover
+    pass
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -61,6 +117,8 @@ def _handle(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
+        except BrokenPipeError:  # `practice show fig5.5 | head`: the reader is done
+            raise
         except PracticeError as exc:
             prefix = "" if isinstance(exc, Interrupted) else "error: "
             err.print(f"{prefix}{exc}", markup=False, highlight=False, soft_wrap=True)
@@ -208,7 +266,7 @@ def list_figures(profile: Profile = "paper") -> None:
 @app.command()
 @_handle
 def show(
-    target: Annotated[str, typer.Argument(help="A figure id, e.g. fig5.5.")],
+    target: Annotated[str, typer.Argument(metavar="TARGET", help="A figure id, e.g. fig5.5.")],
     profile: Profile = "paper",
     reading: ReadingOpt = None,
     set_: SetOpt = None,
@@ -250,7 +308,9 @@ def list_readings() -> None:
 @app.command("oracle")
 @_handle
 def oracle_cmd(
-    target: Annotated[str, typer.Argument(help="A maze figure id, e.g. fig5.5 or fig5.10.")],
+    target: Annotated[
+        str, typer.Argument(metavar="TARGET", help="A maze figure id, e.g. fig5.5 or fig5.10.")
+    ],
     profile: Profile = "paper",
     reading: ReadingOpt = None,
     fmt: Annotated[str, typer.Option("--format", help="table or json.")] = "table",
@@ -386,7 +446,7 @@ def plan_runs(
 @app.command()
 @_handle
 def run(
-    targets: Annotated[list[str], typer.Argument(help="Figure ids, or all.")],
+    targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
     seeds: Annotated[str, typer.Option("--seeds", help="Run seeds 0..N-1.")] = "1",
     profile: Profile = "paper",
     results_dir: ResultsDir = Path("results"),
@@ -620,7 +680,7 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
 @app.command()
 @_handle
 def plot(
-    targets: Annotated[list[str], typer.Argument(help="Figure ids, or all.")],
+    targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
     results_dir: ResultsDir = Path("results"),
     figures_dir: Annotated[Path, typer.Option("--figures-dir", help="Where to write.")] = Path(
         "figures"
@@ -758,7 +818,9 @@ def _find_compare_runs(
 @app.command()
 @_handle
 def compare(
-    methods: Annotated[list[str], typer.Argument(help=f"Methods: {', '.join(METHODS)}.")],
+    methods: Annotated[
+        list[str], typer.Argument(metavar="METHOD", help=f"Methods: {', '.join(METHODS)}.")
+    ],
     env: Annotated[
         str | None, typer.Option("--env", help="An environment (default: every one with runs).")
     ] = None,
@@ -892,7 +954,9 @@ def export_runs(
 @app.command("import")
 @_handle
 def import_runs(
-    sources: Annotated[list[Path], typer.Argument(help="Stores to import (exported or not).")],
+    sources: Annotated[
+        list[Path], typer.Argument(metavar="STORE", help="Stores to import (exported or not).")
+    ],
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """Add the finished runs of other stores to this one. A run already here with the
@@ -958,7 +1022,9 @@ def status(results_dir: ResultsDir = Path("results")) -> None:
 @app.command()
 @_handle
 def aggregate(
-    targets: Annotated[list[str] | None, typer.Argument(help="Figure ids, or all.")] = None,
+    targets: Annotated[
+        list[str] | None, typer.Argument(metavar="TARGET", help="Figure ids, or all.")
+    ] = None,
     results_dir: ResultsDir = Path("results"),
     profile: Annotated[str | None, typer.Option("--profile")] = None,
     reading: ReadingOpt = None,
@@ -1165,11 +1231,21 @@ except ImportError:  # pragma: no cover
 def main() -> None:
     """Console entry point: Typer's own usage errors also become one line, exit 2."""
     try:
-        rc = app(standalone_mode=False)
+        rc = app(standalone_mode=False, prog_name="practice")
     except ClickUsageError as exc:
-        hint = f" (see `practice {exc.ctx.info_name} --help`)" if exc.ctx else ""
-        err.print(f"error: {exc.format_message()}{hint}", markup=False, soft_wrap=True)
+        message = exc.format_message()
+        if type(exc).__name__ == "NoArgsIsHelpError":  # `practice` alone: show the help
+            out.print(message or (exc.ctx.get_help() if exc.ctx else ""), markup=False)
+            sys.exit(0)
+        hint = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx else ""
+        err.print(f"error: {message}{hint}", markup=False, soft_wrap=True)
         sys.exit(2)
+    except BrokenPipeError:  # `practice show fig5.5 | head`: the reader has what it wanted
+        import os
+
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(0)
     except typer.Abort:
         err.print("interrupted; rerun the same command to continue", markup=False)
         sys.exit(130)

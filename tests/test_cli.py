@@ -165,3 +165,49 @@ def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
     cka = [float(line.split("|")[2]) for line in md.splitlines() if line.startswith("| conv")]
     assert len(cka) == 3 and all(0.0 <= v <= 1.0 + 1e-9 for v in cka)
     assert "framed red: filters" in md
+
+
+def _main(*args: str, **kw):
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "practicecli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, **kw)
+
+
+def test_the_bare_command_prints_help_and_the_version_is_there():
+    from practicecli import __version__
+
+    r = _main()
+    assert r.returncode == 0 and "Usage: practice" in r.stdout and "error" not in r.stderr
+    v = _main("--version")
+    assert v.returncode == 0 and v.stdout.strip() == f"practicecli {__version__}"
+    bad = _main("run")
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "error: Missing argument 'TARGET'. (see `practice run --help`)"
+    sub = _main("bench", "update", "--nope")
+    assert sub.returncode == 2 and "(see `practice bench update --help`)" in sub.stderr
+
+
+def test_help_screens_show_placeholders_not_python_types():
+    r = _main("compare", "--help")
+    assert r.returncode == 0
+    for raw in ("<bool>", "<str>", "<list[str]>", "<path>", "{methods}"):
+        assert raw not in r.stdout
+    assert "--profile PROFILE" in r.stdout or "--profile TEXT" in r.stdout
+    assert "Use runs of this profile" in r.stdout
+
+
+def test_a_closed_pipe_is_not_a_failure():
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "practicecli", "show", "fig5.10"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stdout.readline().startswith(b"# fig5.10")
+    proc.stdout.close()  # like `| head -1`
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
