@@ -404,7 +404,9 @@ class _StepClock:
         self.t_mark: float | None = None
         self.step_at_mark = 0
 
-    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None:
         self.rl = name.startswith("train")
 
     def advance(self, amount: int = 1) -> None:

@@ -377,13 +377,14 @@ class RichReporter:
         self.task: TaskID | None = None
         self.last_return = ""
 
-    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None:
         if self.task is not None:
             self.progress.remove_task(self.task)
         desc = f"{self.label} [{index + 1}/{count}] {name}"
         self.task = self.progress.add_task(desc, total=max(total, 1) if total else 1)
-        if not total:
-            self.progress.update(self.task, completed=1)
+        self.progress.update(self.task, completed=done if total else 1)
 
     def advance(self, amount: int = 1) -> None:
         if self.task is not None:
@@ -403,6 +404,52 @@ class RichReporter:
         if self.task is not None:
             self.progress.remove_task(self.task)
             self.task = None
+
+
+class PlainReporter:
+    """Progress as plain lines, for output that is not a terminal (a pipe, `nohup`, a CI
+    log), where rich draws no bars: a line when a phase starts, then one every
+    ``interval_s`` seconds: run, phase, position, rate and ETA of the phase."""
+
+    def __init__(self, console: Console, label: str, interval_s: float = 30.0) -> None:
+        self.console, self.label, self.interval_s = console, label, interval_s
+        self.phase, self.unit, self.total, self.done, self.start_done = "", "", 0, 0, 0
+        self.t0 = self.last = time.monotonic()
+        self.last_return: float | None = None
+
+    def _line(self) -> None:
+        self.last = time.monotonic()
+        text = f"{self.label} {self.phase}"
+        if self.total:
+            spent = self.last - self.t0
+            rate = (self.done - self.start_done) / spent if spent > 0 else 0.0
+            eta = _fmt_duration((self.total - self.done) / rate) if rate > 0 else "-"
+            text += f": {self.done}/{self.total} {self.unit}, {rate:.3g}/s, ETA {eta}"
+        if self.last_return is not None:
+            text += f", last return {self.last_return:.0f}"
+        self.console.print(text, markup=False, highlight=False, soft_wrap=True)
+
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None:
+        self.phase = f"[{index + 1}/{count}] {name}"
+        self.unit, self.total, self.done, self.start_done = unit, total, done, done
+        self.t0 = time.monotonic()
+        self._line()
+
+    def advance(self, amount: int = 1) -> None:
+        self.done += amount
+        if time.monotonic() - self.last >= self.interval_s:
+            self._line()
+
+    def episode_done(self, row: dict[str, Any]) -> None:
+        self.last_return = float(row["return"])
+
+    def note(self, message: str) -> None:
+        self.console.print(message, markup=False, highlight=False, soft_wrap=True)
+
+    def close(self) -> None:
+        pass
 
 
 def plan_runs(
@@ -520,22 +567,27 @@ def run(
     if opts.address is not None:
         executors.check_address(opts.address)  # before the progress bars
     results.ensure_writable()
+    n_workers = opts.workers if opts.executor == "local" else 1
+    err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)
     summary: list[tuple[RunSpec, int, Any, float]] = []
-    with (
-        interrupts.deferred(),
-        Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=err,
-            transient=False,
-        ) as progress,
-    ):
+    plain = not err.is_terminal  # a pipe, nohup, a CI log: rich would draw nothing
+    progress = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+        disable=plain,
+    )
+    with interrupts.deferred(), progress:
         overall = progress.add_task(f"runs ({profile})", total=len(plan))
         labels = [executors.label_of(spec, seed) for spec, seed in plan]
-        reporters = {label: RichReporter(progress, overall, label) for label in labels}
+        reporters: dict[str, Any] = {
+            label: PlainReporter(err, label) if plain else RichReporter(progress, overall, label)
+            for label in labels
+        }
 
         def done(spec: RunSpec, seed: int, result: Any, spent: float) -> None:
             reporter = reporters[executors.label_of(spec, seed)]
@@ -547,6 +599,12 @@ def run(
                 )
             progress.advance(overall)
             summary.append((spec, seed, result, spent))
+            if plain:
+                err.print(
+                    f"{len(summary)}/{len(plan)} runs: {reporter.label} {result.status}",
+                    markup=False,
+                    highlight=False,
+                )
 
         if opts.executor == "local" and opts.workers == 1:
             assert dev is not None
@@ -652,6 +710,26 @@ def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
 # A 1-thread maze run in one of two workers on 2 cores made 24 env steps/s, a 2-thread
 # run alone 31.6 (README, Running on a cluster): each worker at 0.76 of the estimates.
 WORKER_EFFICIENCY = 0.76
+
+
+def _plan_line(
+    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
+) -> str:
+    """The first line of `practice run`: how much it is about to do."""
+    states = [_run_state(results, spec, seed) for spec, seed in plan]
+    ests = [
+        estimate_seconds(spec) or 0.0
+        for (spec, _), st in zip(plan, states, strict=True)
+        if st != "done"
+    ]
+    todo = len(ests)
+    wall = sum(ests) / (workers * WORKER_EFFICIENCY) if workers > 1 else sum(ests)
+    resume = sum(st == "resume" for st in states)
+    return (
+        f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} resuming), "
+        f"{len(plan) - todo} done; estimated {_fmt_duration(wall)} with {workers} at once "
+        "(`--dry-run` shows the plan)"
+    )
 
 
 def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: int) -> None:

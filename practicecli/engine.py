@@ -65,7 +65,9 @@ COMPILE_AUTO_MIN_STEPS = 100_000
 class Reporter(Protocol):
     """What the engine tells the outside world (the CLI draws progress bars)."""
 
-    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None: ...
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None: ...
 
     def advance(self, amount: int = 1) -> None: ...
 
@@ -75,7 +77,9 @@ class Reporter(Protocol):
 
 
 class NullReporter:
-    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None:
         pass
 
     def advance(self, amount: int = 1) -> None:
@@ -369,11 +373,12 @@ class Engine:
     def _run_phase(self, index: int, phase: Phase) -> None:
         n = len(self.schedule)
         name = describe(phase)
+        done = self.counters.phase_progress  # a resumed phase starts where it stopped
         if isinstance(phase, Collect):
-            self.reporter.phase_started(index, n, name, phase.transitions, "steps")
+            self.reporter.phase_started(index, n, name, phase.transitions, "steps", done)
             self._collect(phase)
         elif isinstance(phase, Practice):
-            self.reporter.phase_started(index, n, name, phase.grad_steps, "updates")
+            self.reporter.phase_started(index, n, name, phase.grad_steps, "updates", done)
             self._practice(phase)
         elif isinstance(phase, Transfer):
             self.reporter.phase_started(index, n, name, 0, "")
@@ -383,7 +388,7 @@ class Engine:
             self._freeze(phase)
         else:
             unit = "episodes" if phase.unit == "episodes" else "steps"
-            self.reporter.phase_started(index, n, name, phase.amount, unit)
+            self.reporter.phase_started(index, n, name, phase.amount, unit, done)
             self._train(phase)
 
     # -- phase kinds -----------------------------------------------------------------
@@ -914,10 +919,12 @@ class Engine:
         if signum is not None:
             self._checkpoint()
             self._write_manifest("interrupted", f"{interrupts.name(signum)} at {self.where()}")
+            where = f"{self.run_dir.name} checkpointed at {self.where()}"
             raise Interrupted(
                 signum,
-                f"interrupted by {interrupts.name(signum)}: {self.run_dir.name} checkpointed at "
-                f"{self.where()}; rerun the same command to resume",
+                f"interrupted by {interrupts.name(signum)}: {where}; rerun the same command "
+                "to resume",
+                checkpointed=where,
             )
         if force or time.monotonic() - self._last_ckpt >= self.spec.checkpoint_interval_s:
             self._checkpoint()

@@ -27,13 +27,14 @@ class RunFailure(PracticeError):
 class Interrupted(PracticeError):
     """SIGINT or SIGTERM: a checkpoint was written; exit 128 + the signal (130, 143)."""
 
-    def __init__(self, signum: int, message: str) -> None:
+    def __init__(self, signum: int, message: str, checkpointed: str = "") -> None:
         super().__init__(message)
         self.signum = signum
         self.exit_code = 128 + signum
+        self.checkpointed = checkpointed  # "<run> checkpointed at <where>", if one was
 
-    def __reduce__(self) -> tuple[type, tuple[int, str]]:  # across processes (workers)
-        return (Interrupted, (self.signum, str(self)))
+    def __reduce__(self) -> tuple[type, tuple[int, str, str]]:  # across processes (workers)
+        return (Interrupted, (self.signum, str(self), self.checkpointed))
 
 
 def disk_error(exc: OSError, where: Path) -> str:

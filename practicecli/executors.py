@@ -132,9 +132,11 @@ class QueueReporter:
     def _put(self, kind: str, payload: Any) -> None:
         self.queue.put((self.label, kind, payload))
 
-    def phase_started(self, index: int, count: int, name: str, total: int, unit: str) -> None:
+    def phase_started(
+        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
+    ) -> None:
         self._flush()
-        self._put("phase", (index, count, name, total, unit))
+        self._put("phase", (index, count, name, total, unit, done))
 
     def advance(self, amount: int = 1) -> None:
         self._pending += amount
@@ -297,6 +299,7 @@ def _collect(
     checkpoints and stops; a second signal is passed on too, and stops them at once."""
     pending = set(started)
     error: PracticeError | None = None
+    interrupted: list[Interrupted] = []  # every run a signal stopped, with where it is
     forwarded = False
 
     def forward(signum: int) -> None:
@@ -323,6 +326,9 @@ def _collect(
                     result = fut.result()
                     if result is None:  # not started: the driver was signalled first
                         continue
+                except Interrupted as exc:
+                    interrupted.append(exc)
+                    continue
                 except PracticeError as exc:
                     error = error or exc
                     continue
@@ -339,8 +345,20 @@ def _collect(
     if error is not None:
         raise error
     signum = interrupts.pending()
+    if interrupted:
+        signum = interrupted[0].signum if signum is None else signum
+        raise Interrupted(signum, interrupted_message(signum, interrupted))
     if signum is not None:
         raise Interrupted(signum, f"interrupted by {interrupts.name(signum)}; rerun to go on")
+
+
+def interrupted_message(signum: int, stopped: Sequence[Interrupted]) -> str:
+    """One line naming every run a signal stopped and where each resumes."""
+    where = [e.checkpointed or str(e) for e in stopped]
+    return (
+        f"interrupted by {interrupts.name(signum)}: {'; '.join(where)}; rerun the same "
+        "command to resume"
+    )
 
 
 def check_address(address: str) -> None:

@@ -211,3 +211,13 @@ def test_a_closed_pipe_is_not_a_failure():
     proc.stdout.close()  # like `| head -1`
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
+
+
+def test_without_a_terminal_progress_is_plain_lines_and_the_plan_comes_first(tmp_path):
+    r = _main("run", "fig5.5", "--method", "base", "--profile", "smoke", "--device", "cpu",
+              "--results-dir", str(tmp_path / "R"))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    lines = r.stderr.splitlines()
+    assert lines[0].startswith("1 runs at profile smoke: 1 to do (0 resuming), 0 done;")
+    assert "maze8/base seed 0 [1/1] train 6 episodes: 0/6 episodes" in r.stderr
+    assert "1/1 runs: maze8/base seed 0 done" in r.stderr
