@@ -29,7 +29,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from practicecli import analysis, experiments, figures, interrupts, readings, store
+from practicecli import analysis, costs, experiments, figures, interrupts, readings, store
 from practicecli.config import (
     COMPILE_MODES,
     METHODS,
@@ -40,6 +40,7 @@ from practicecli.config import (
     format_value,
     parse_overrides,
 )
+from practicecli.costs import rates_machine, worker_efficiency
 from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
 
 app = typer.Typer(
@@ -169,64 +170,9 @@ def _seeds(text: str) -> list[int]:
 
 # -- list / show ---------------------------------------------------------------------------
 
-# Measured on the project's 2-core CPU, fp32 (README, Performance). Env steps:
-# `practice bench throughput` (Breakout 112 steps/s after learning starts with the
-# compiled update, one update per 4 steps; maze8 31.6 steps/s on 2026-12-15, 49 on a
-# faster day, one update per step);
-# practice steps: `practice bench practice` (the taken-action slice and fused Adam,
-# maze batch 50, Atari batch 64).
-SECONDS_PER_ENV_STEP = {
-    "maze8": 0.030,
-    "maze16": 0.12,
-    "pong": 0.0089,
-    "breakout": 0.0089,
-    "freeway": 0.0089,
-}
-SECONDS_PER_PRACTICE_STEP = {
-    "maze8": 0.087,
-    "maze16": 0.36,
-    "pong": 0.18,
-    "breakout": 0.137,
-    "freeway": 0.111,
-}
-# Average episode length of a run, by environment and episode cap, over the 5 seeds
-# measured (a seed that never learns walks every episode to the cap, so the mean, not
-# the best seed, is the expected cost): maze8 paper (cap 500) 32,841 steps / 300
-# episodes; maze8 quick (cap 150) 8,259 / 100 (base and one-step, 2026-12-15). maze16
-# is not measured (a guess). Other caps: min(cap, the paper value).
-STEPS_PER_EPISODE = {("maze8", 500): 109, ("maze8", 150): 83, ("maze16", 500): 120}
-PAPER_CAP = 500
-
-
-def _steps_per_episode(env: str, cap: int) -> int:
-    known = STEPS_PER_EPISODE.get((env, cap))
-    return known if known is not None else min(cap, STEPS_PER_EPISODE[(env, PAPER_CAP)])
-
 
 def estimate_seconds(spec: RunSpec) -> float | None:
-    """A rough cost model for one run on a 2-core CPU (the README gives measured times)."""
-    env = spec.env.id
-    if env not in SECONDS_PER_ENV_STEP:
-        return None
-    s = spec.schedule
-    if s.budget_unit == "episodes":
-        steps = s.rl_budget * _steps_per_episode(env, spec.env.max_episode_steps)
-    else:  # Atari: no updates (and almost no forward passes) before learning starts
-        steps = max(0, s.rl_budget - spec.dqn.learning_starts) + spec.dqn.learning_starts // 20
-    practice = 0
-    if spec.method in ("one-step", "iterative"):
-        practice += spec.practice.initial_steps
-    if spec.method == "shared":
-        practice += s.shared_initial_practice
-    if spec.method in ("iterative", "shared"):
-        rounds = min(s.n_iter, max(0, s.rl_budget // s.iteration_rl - 1))
-        practice += rounds * spec.practice.iteration_steps
-    collect = spec.practice.memory_size if spec.method in ("one-step", "iterative") else 0
-    return (
-        steps * SECONDS_PER_ENV_STEP[env]
-        + practice * SECONDS_PER_PRACTICE_STEP[env]
-        + collect * 0.0005
-    )
+    return costs.estimate_seconds(spec)
 
 
 def _fmt_duration(seconds: float | None) -> str:
@@ -707,11 +653,6 @@ def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
     return _run_state(results, spec, seed) == "done"
 
 
-# A 1-thread maze run in one of two workers on 2 cores made 24 env steps/s, a 2-thread
-# run alone 31.6 (README, Running on a cluster): each worker at 0.76 of the estimates.
-WORKER_EFFICIENCY = 0.76
-
-
 def _plan_line(
     plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
 ) -> str:
@@ -723,7 +664,7 @@ def _plan_line(
         if st != "done"
     ]
     todo = len(ests)
-    wall = sum(ests) / (workers * WORKER_EFFICIENCY) if workers > 1 else sum(ests)
+    wall = sum(ests) / (workers * worker_efficiency()) if workers > 1 else sum(ests)
     resume = sum(st == "resume" for st in states)
     return (
         f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} resuming), "
@@ -745,9 +686,12 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
             f"{spec.env.id}/{spec.method}", str(seed), spec.config_hash, state, _fmt_duration(est)
         )
     out.print(table)
-    line = f"{len(plan)} runs, estimated {_fmt_duration(total)} one after another on a 2-core CPU"
+    line = (
+        f"{len(plan)} runs, estimated {_fmt_duration(total)} one after another at the rates "
+        f"measured on {rates_machine()}"
+    )
     if workers > 1:
-        wall = total / (workers * WORKER_EFFICIENCY)
+        wall = total / (workers * worker_efficiency())
         line += f"; {workers} at once (--workers): about {_fmt_duration(wall)}"
     out.print(line)
 
@@ -1149,6 +1093,14 @@ bench_app = typer.Typer(
 app.add_typer(bench_app, name="bench")
 
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+SaveRatesOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--save-rates",
+        help="Also record the measured rate (with this machine and date) in a rates file; "
+        "point PRACTICE_RATES at it for the cost estimates.",
+    ),
+]
 
 
 def _print_bench(rows: list[dict[str, Any]], as_json: bool, title: str) -> None:
@@ -1193,6 +1145,7 @@ def bench_practice(
     steps: Annotated[int, typer.Option("--steps", help="Timed updates per round.")] = 5,
     rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
     as_json: JsonOpt = False,
+    save_rates: SaveRatesOpt = None,
 ) -> None:
     """Practice updates per second: plain (full head, default Adam), full head + fused
     Adam, and the taken-action slice + fused Adam; the slice's loss/gradient difference."""
@@ -1207,6 +1160,12 @@ def bench_practice(
     _check_counts(("--steps", steps), ("--rounds", rounds))
     rows = bench.bench_practice(envs, resolve_device(device), precision, steps, rounds)
     _print_bench(rows, as_json, "practice update")
+    if save_rates is not None:
+        for r in rows:
+            costs.save_rate(save_rates, "seconds_per_practice_step", r["env"],
+                            1.0 / r["taken_updates_per_s"], r.get("machine", bench.machine()),
+                            f"practice bench practice --env {r['env']} ({precision})")  # fmt: skip
+        err.print(f"rates saved to {save_rates}", markup=False)
 
 
 @bench_app.command("throughput")
@@ -1221,6 +1180,7 @@ def bench_throughput(
     precision: PrecisionOpt = "fp32",
     compile_: CompileOpt = "auto",
     as_json: JsonOpt = False,
+    save_rates: SaveRatesOpt = None,
 ) -> None:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
     Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
@@ -1238,6 +1198,11 @@ def bench_throughput(
         raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")
     row = bench.bench_throughput(env, steps, resolve_device(device), precision, compile_)
     _print_bench([row], as_json, f"training throughput, {env}")
+    if save_rates is not None:
+        source = f"practice bench throughput --env {env} --steps {steps} ({precision})"
+        rate = 1.0 / row["sps_after_learning_starts"]
+        costs.save_rate(save_rates, "seconds_per_env_step", env, rate, row["machine"], source)
+        err.print(f"rates saved to {save_rates}", markup=False)
 
 
 @bench_app.command("update")

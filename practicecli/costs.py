@@ -1,0 +1,121 @@
+"""What a run costs: its steps, counted from its phase schedule, times measured rates.
+
+The steps come from ``methods.build_schedule`` (so a method's cost cannot disagree with
+what the engine will run); the rates come from a data file that ``practice bench
+throughput --save-rates`` and ``practice bench practice --save-rates`` write, each entry
+with the machine and date it was measured on: ``practicecli/data/rates.json`` by
+default, or the file ``PRACTICE_RATES`` names.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from practicecli import store
+from practicecli.config import RunSpec
+from practicecli.methods import Collect, Practice, Train, build_schedule
+
+RATES_ENV = "PRACTICE_RATES"
+
+
+@dataclass(frozen=True)
+class StepCounts:
+    """The work of one run, by kind, in its units."""
+
+    collect_env_steps: int  # random-action transitions for the practice memory
+    practice_grad_steps: int  # practice gradient steps, every practice phase
+    rl_episodes: int  # RL episodes of budgets counted in episodes (0 otherwise)
+    rl_env_steps: int  # RL env steps of budgets counted in env steps (0 otherwise)
+
+
+def step_counts(spec: RunSpec) -> StepCounts:
+    """Count every phase of the spec's schedule."""
+    phases = build_schedule(spec)
+    return StepCounts(
+        collect_env_steps=sum(p.transitions for p in phases if isinstance(p, Collect)),
+        practice_grad_steps=sum(p.grad_steps for p in phases if isinstance(p, Practice)),
+        rl_episodes=sum(p.amount for p in phases if isinstance(p, Train) and p.unit == "episodes"),
+        rl_env_steps=sum(
+            p.amount for p in phases if isinstance(p, Train) and p.unit == "env_steps"
+        ),
+    )
+
+
+def rates_path() -> Path | None:
+    path = os.environ.get(RATES_ENV)
+    return Path(path) if path else None
+
+
+def rates() -> dict[str, Any]:
+    """The rates file: ``PRACTICE_RATES`` if set and present, else the packaged one."""
+    path = rates_path()
+    if path is not None and path.exists():
+        return json.loads(path.read_text())  # type: ignore[no-any-return]
+    text = resources.files("practicecli.data").joinpath("rates.json").read_text()
+    return json.loads(text)  # type: ignore[no-any-return]
+
+
+def _value(entry: dict[str, Any] | None) -> float | None:
+    return None if entry is None else float(entry["value"])
+
+
+def steps_per_episode(env: str, cap: int, table: dict[str, Any]) -> float:
+    """Mean RL env steps per episode measured for this env and cap; else the paper
+    cap's mean, capped at ``cap``; else the cap itself (every episode to the cap)."""
+    known = table.get("steps_per_episode", {})
+    if f"{env}@{cap}" in known:
+        return float(known[f"{env}@{cap}"]["value"])
+    paper = known.get(f"{env}@500")
+    return min(float(cap), float(paper["value"])) if paper else float(cap)
+
+
+def estimate_seconds(spec: RunSpec) -> float | None:
+    """A rough cost of one run on the machine the rates were measured on (None where a
+    rate is missing). Atari steps before learning starts do no update: 1/20 of the cost."""
+    table = rates()
+    env = spec.env.id
+    step = _value(table["seconds_per_env_step"].get(env))
+    practice = _value(table["seconds_per_practice_step"].get(env))
+    if step is None or practice is None:
+        return None
+    n = step_counts(spec)
+    rl = n.rl_episodes * steps_per_episode(env, spec.env.max_episode_steps, table)
+    if n.rl_env_steps:
+        starts = min(spec.dqn.learning_starts, n.rl_env_steps)
+        rl += n.rl_env_steps - starts + starts / 20
+    collect = float(table["seconds_per_collect_step"]["value"])
+    return rl * step + n.practice_grad_steps * practice + n.collect_env_steps * collect
+
+
+def worker_efficiency() -> float:
+    """A run's speed in one of several 1-thread workers, relative to one run alone."""
+    return float(rates()["worker_efficiency"]["value"])
+
+
+def rates_machine() -> str:
+    """Where the maze8 env-step rate was measured (what the estimates mostly rest on)."""
+    e = rates()["seconds_per_env_step"].get("maze8", {})
+    return f"{e.get('machine', '?')}, {e.get('date', '?')}"
+
+
+def save_rate(path: Path, kind: str, env: str, seconds: float, machine: dict[str, Any],
+              source: str) -> None:  # fmt: skip
+    """Record one measured rate (``kind``: seconds_per_env_step or
+    seconds_per_practice_step) in a rates file, starting from the current rates."""
+    table = json.loads(path.read_text()) if path.exists() else rates()
+    cpu = machine.get("cpu", "?")
+    flags = ", ".join(f for f in ("avx2", "avx512", "amx") if machine.get(f)) or "no AVX2"
+    table.setdefault(kind, {})[env] = {
+        "value": round(seconds, 6),
+        "machine": f"{cpu} ({flags}), {machine.get('cores', '?')} cores, "
+        f"{machine.get('threads', '?')} torch threads",
+        "date": machine.get("date", time.strftime("%Y-%m-%d")),
+        "source": source,
+    }
+    store.write_json(path, table)

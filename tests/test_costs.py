@@ -1,0 +1,82 @@
+"""Cost estimates count the steps of the phase schedule (what the engine will run) and
+take their rates from a data file that `practice bench --save-rates` writes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from practicecli import costs
+from practicecli.config import ENVS, METHODS, PROFILES, resolve
+from practicecli.engine import run_one
+from practicecli.methods import Collect, Practice, Train, build_schedule
+from practicecli.store import Store
+
+
+def test_step_counts_by_hand():
+    # iterative, maze, paper: 15 spells of 20 episodes; a short practice after each but
+    # the last (14 x 1,000) plus the initial 10,000; 10,000 random transitions
+    it = costs.step_counts(resolve("maze8", "iterative", "paper"))
+    assert (it.collect_env_steps, it.practice_grad_steps, it.rl_episodes) == (10_000, 24_000, 300)
+    # quick: spells of 7 episodes, 14 of them fit 98 of the 100 (14 short practices of
+    # 30), the last 2 episodes are trained without practice after them: 300 + 420
+    q = costs.step_counts(resolve("maze8", "iterative", "quick"))
+    assert (q.collect_env_steps, q.practice_grad_steps, q.rl_episodes) == (1_000, 720, 100)
+    # shared on Atari: 500,000 first, delayed practice 250,000, then 3 spells of
+    # 500,000 with 100-step practices after the first two: 250,000 + 2 x 100
+    sh = costs.step_counts(resolve("breakout", "shared", "paper"))
+    assert (sh.collect_env_steps, sh.practice_grad_steps) == (0, 250_200)
+    assert (sh.rl_env_steps, sh.rl_episodes) == (2_000_000, 0)
+    base = costs.step_counts(resolve("pong", "base", "paper"))
+    assert (base.practice_grad_steps, base.rl_env_steps) == (0, 2_000_000)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_step_counts_equal_the_schedules_for_every_env_and_method(profile):
+    for env in ENVS:
+        for method in METHODS:
+            spec = resolve(env, method, profile)
+            n = costs.step_counts(spec)
+            phases = build_schedule(spec)
+            assert n.collect_env_steps == sum(
+                p.transitions for p in phases if isinstance(p, Collect)
+            )
+            assert n.practice_grad_steps == sum(
+                p.grad_steps for p in phases if isinstance(p, Practice)
+            )
+            rl = n.rl_episodes if spec.schedule.budget_unit == "episodes" else n.rl_env_steps
+            assert rl == spec.schedule.rl_budget  # every method gets the figure's budget
+            assert rl == sum(p.amount for p in phases if isinstance(p, Train))
+
+
+def test_step_counts_equal_what_the_engine_did(tmp_path):
+    store = Store(tmp_path)
+    store.ensure_writable()
+    for method in METHODS:
+        spec = resolve("maze8", method, "smoke")
+        run_one(spec, 0, store, torch.device("cpu"))
+        c = json.loads((store.run_dir(spec, 0) / "_manifest.json").read_text())["counters"]
+        n = costs.step_counts(spec)
+        assert c["practice_updates"] == n.practice_grad_steps, method
+        assert c["env_interactions"] - c["env_step"] == n.collect_env_steps, method
+        assert c["episode"] == n.rl_episodes, method
+
+
+def test_rates_come_from_the_file_that_bench_writes(tmp_path, monkeypatch):
+    spec = resolve("maze8", "one-step", "paper")
+    default = costs.estimate_seconds(spec)
+    path = tmp_path / "rates.json"
+    machine = {"cpu": "Test CPU", "avx2": True, "cores": 2, "threads": 1, "date": "2026-01-02"}
+    costs.save_rate(path, "seconds_per_practice_step", "maze8", 1.0, machine, "a test")
+    saved = json.loads(path.read_text())["seconds_per_practice_step"]["maze8"]
+    assert saved == {
+        "value": 1.0,
+        "machine": "Test CPU (avx2), 2 cores, 1 torch threads",
+        "date": "2026-01-02",
+        "source": "a test",
+    }
+    monkeypatch.setenv(costs.RATES_ENV, str(path))
+    # 10,000 practice steps now cost 10,000 s instead of 10,000 x 0.087
+    assert costs.estimate_seconds(spec) == pytest.approx(default + 10_000 * (1.0 - 0.087))
