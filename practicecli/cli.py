@@ -238,9 +238,27 @@ def _reading(name: str | None) -> readings.Reading:
 
 @app.command("readings")
 @_handle
-def list_readings() -> None:
+def list_readings(
+    results_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--results-dir",
+            help="Also print the study's evidence tables for the runs in this store "
+            "(e.g. evidence/readings).",
+        ),
+    ] = None,
+    profile: Annotated[str, typer.Option("--profile", help="The study's profile.")] = "quick",
+) -> None:
     """Every named reading of the thesis's open settings: its overrides, why it is
     plausible, and the passage it rests on (docs/readings.md has the evidence)."""
+    if results_dir is not None:
+        from practicecli import evidence
+
+        _profile(profile)
+        sys.stdout.write(
+            evidence.tables(_existing_store(results_dir, "--results-dir"), "maze8", profile)
+        )
+        return
     for r in readings.READINGS.values():
         default = " (default)" if r.name == readings.DEFAULT_READING else ""
         out.print(f"{r.name}{default}", markup=False, highlight=False, style="bold")

@@ -404,3 +404,12 @@ def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli
         bank.copy_runs([Store(bankdir)], Store(work))
     bad = cli("import", tmp_path / "nothing", "--results-dir", work)
     assert bad.exit_code == 2 and "not a results store" in bad.output
+
+
+def test_the_seed_count_that_a_difference_in_learning_seeds_needs():
+    from practicecli.evidence import detectable_difference
+
+    # 8 seeds each: 5 vs 0 (p 0.026), 6 vs 1, 7 vs 2 (0.041), 8 vs 3 (0.026) are all
+    # significant; 4 vs 0 and 8 vs 4 (p 0.077) are not
+    assert detectable_difference(8) == 5
+    assert detectable_difference(2) == 3  # none possible
