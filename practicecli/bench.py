@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from practicecli.envs import registry
 from practicecli.replay import Batch
 
 
@@ -65,7 +66,7 @@ def machine() -> dict[str, Any]:
 def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: float = 3.0) -> dict:
     """Fill a replay with ``capacity`` real preprocessed transitions (random actions),
     then time minibatch sampling. Resident memory is measured around the fill."""
-    from practicecli.config import ATARI_ENVS, resolve
+    from practicecli.config import resolve
     from practicecli.engine import game_over, make_env
     from practicecli.replay import ReplayMemory
 
@@ -76,7 +77,7 @@ def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: floa
     n_actions = int(env.action_space.n)  # type: ignore[attr-defined]
     shape = tuple(env.observation_space.shape or ())
     rss0 = _rss_bytes()
-    mem = ReplayMemory.for_observations(capacity, shape, env_id in ATARI_ENVS)
+    mem = ReplayMemory.for_observations(capacity, shape, registry.info(env_id).channels_first)
     t0 = time.perf_counter()
     env_time = 0.0
     games = 0

@@ -652,13 +652,12 @@ def _executor_options(
 
 
 def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
-    from practicecli.config import MAZE_ENVS
-    from practicecli.envs.maze import choose_layout
+    from practicecli.envs import registry
 
     for spec in {s.config_hash: s for s, _ in plan}.values():
         e = spec.env
-        if e.id in MAZE_ENVS and (e.map_file is not None or e.layout_seed is not None):
-            choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
+        if registry.info(e.id).is_grid and (e.map_file is not None or e.layout_seed is not None):
+            registry.layout_of(spec)
 
 
 def _run_state(results: store.Store, spec: RunSpec, seed: int) -> str:

@@ -36,7 +36,8 @@ import numpy as np
 import torch
 
 from practicecli import faults, interrupts, losses, store
-from practicecli.config import ATARI_ENVS, MAZE_ENVS, RunSpec, to_dict
+from practicecli.config import RunSpec, to_dict
+from practicecli.envs import registry
 from practicecli.envs.state import env_state, restore_env_state
 from practicecli.errors import Interrupted, RunFailure, UsageError, disk_error
 from practicecli.methods import (
@@ -106,21 +107,8 @@ def resolve_device(device: str) -> torch.device:
 
 
 def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
-    """The environment of a spec, through gymnasium's registry."""
-    e = spec.env
-    if e.id in MAZE_ENVS:
-        size = 8 if e.id == "maze8" else 16
-        return gym.make(
-            f"practicecli/VisualMaze-{size}x{size}-v0",
-            max_episode_steps=e.max_episode_steps,
-            map_file=e.map_file,
-            layout_seed=e.layout_seed,
-        )
-    if e.id in ATARI_ENVS:
-        from practicecli.envs.atari import make_atari
-
-        return make_atari(e.id, max_episode_steps=e.max_episode_steps)
-    raise UsageError(f"unknown environment {e.id!r} (valid: {', '.join(MAZE_ENVS + ATARI_ENVS)})")
+    """The environment of a spec (``envs.registry``)."""
+    return registry.make_env(spec)
 
 
 @dataclass
@@ -195,7 +183,7 @@ class Engine:
         assert space.shape is not None
         self.obs_shape: tuple[int, ...] = tuple(space.shape)
         # The maze gives (H, W, C) RGB images; Atari gives (4, 84, 84) frame stacks.
-        self.channels_first = spec.env.id in ATARI_ENVS
+        self.channels_first = registry.info(spec.env.id).channels_first
         if self.channels_first:
             c, h, w = self.obs_shape
         else:

@@ -85,8 +85,10 @@ def maze_run_bytes(spec: RunSpec) -> int:
     practice head as 5 float32 copies (weights, gradient, the kept gradient buffer, two
     Adam moments) and 1.5 GiB for torch and the conv nets. maze8 one-step: 2.7 GB (a
     paper one-step worker was seen at 2.6 GB resident); maze16: 6.3 GB."""
-    side = 80 if spec.env.id == "maze8" else 160
-    obs = side * side * 3
+    from practicecli.envs.registry import info
+
+    i = info(spec.env.id)
+    obs = i.pixels[0] * i.pixels[1] * i.channels
     transitions = spec.dqn.replay_capacity + spec.practice.memory_size
     head = 512 * 4 * obs  # Linear(512, |A| * prod(state)), |A| = 4
     return 2 * obs * transitions + 5 * 4 * head + (3 << 29)

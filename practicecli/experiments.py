@@ -10,6 +10,7 @@ from typing import Literal
 
 from practicecli import readings
 from practicecli.config import ATARI_ENVS, RunSpec, resolve
+from practicecli.envs import registry
 from practicecli.errors import UsageError
 from practicecli.readings import Reading
 
@@ -54,10 +55,8 @@ class Figure:
         return [resolve(env, m, profile, overrides, reading) for env, m in self.run_keys()]
 
 
-# The dotted threshold lines. Maze: 0 (Section 5.3.1). The thesis draws Atari
-# thresholds without giving their values; our reading: Pong 0 (as many points won as
-# lost), Breakout 20 and Freeway 20 (well above random play, 1.7 and 0).
-THRESHOLDS = {"maze8": 0.0, "maze16": 0.0, "pong": 0.0, "breakout": 20.0, "freeway": 20.0}
+# The dotted threshold lines (envs/registry.py says where each comes from).
+THRESHOLDS = {e: i.threshold for e, i in registry.ENVS.items()}
 
 BO = ("base", "one-step")
 BOI = ("base", "one-step", "iterative")

@@ -16,6 +16,7 @@ from matplotlib.figure import Figure as MplFigure
 
 from practicecli import analysis, oracle, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
+from practicecli.envs import registry
 from practicecli.errors import PracticeError, RunFailure
 from practicecli.experiments import THRESHOLDS, Figure, Panel, file_name
 from practicecli.readings import Reading
@@ -42,9 +43,7 @@ def save(fig: MplFigure, figures_dir: Path, name: str) -> list[Path]:
 
 
 def _maze_image(spec: RunSpec) -> np.ndarray:
-    from practicecli.engine import make_env
-
-    env = make_env(spec)
+    env = registry.make_env(spec)
     obs, _ = env.reset(seed=0)
     env.close()
     return np.asarray(obs)
@@ -54,7 +53,7 @@ def draw_maze_layout(fig_def: Figure, figures_dir: Path, overrides: dict[str, st
     fig, axes = plt.subplots(1, len(fig_def.panels), figsize=(4 * len(fig_def.panels), 4))
     for ax, panel in zip(np.atleast_1d(axes), fig_def.panels, strict=True):
         spec = resolve(panel.env, "base", "paper", overrides)
-        size = 8 if panel.env == "maze8" else 16
+        size = registry.info(panel.env).grid
         plots.plot_image(ax, _maze_image(spec), f"Visual Maze ({size}x{size})")
     return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
 

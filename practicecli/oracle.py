@@ -21,13 +21,13 @@ import numpy as np
 
 from practicecli import stats
 from practicecli.config import RunSpec
+from practicecli.envs import registry
 from practicecli.envs.maze import (
     ACTION_DELTAS,
     BUMP_REWARD,
     GOAL_REWARD,
     MOVE_REWARD,
     MazeLayout,
-    choose_layout,
 )
 from practicecli.errors import UsageError
 from practicecli.schedules import epsilon_array
@@ -159,7 +159,7 @@ def oracle_for(
     if spec.schedule.budget_unit != "episodes":
         raise UsageError("the oracle needs an RL budget in episodes (schedule.budget_unit)")
     e = spec.env
-    layout = choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
+    layout = registry.layout_of(spec)
     expected = simulate(layout, spec, spec.schedule.rl_budget, replicates, seed).mean(axis=1)
     moves = layout.shortest_path()
     best = layout.best_return()

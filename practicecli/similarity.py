@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from practicecli import store
-from practicecli.config import MAZE_ENVS, RunSpec
+from practicecli.config import RunSpec
+from practicecli.envs import registry
 from practicecli.errors import RunFailure
 
 SAME_CORR = 0.9  # a conv-3 filter whose activations correlate this much: "identical"
@@ -85,11 +86,10 @@ def filter_correlation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def states_of(spec: RunSpec, seed: int) -> np.ndarray:
     """The observations compared, uint8 as the env gives them: on the maze, the agent on
     every cell that is not a wall (the whole observation set); on Atari, random play."""
-    if spec.env.id in MAZE_ENVS:
-        from practicecli.envs.maze import choose_layout, render_layout
+    if registry.info(spec.env.id).is_grid:
+        from practicecli.envs.maze import render_layout
 
-        e = spec.env
-        layout = choose_layout(8 if e.id == "maze8" else 16, e.map_file, e.layout_seed)
+        layout = registry.layout_of(spec)
         cells = [
             (r, c)
             for r in range(layout.size)
@@ -97,9 +97,7 @@ def states_of(spec: RunSpec, seed: int) -> np.ndarray:
             if not layout.is_wall(r, c)
         ]
         return np.stack([render_layout(layout, agent=cell) for cell in cells])
-    from practicecli.engine import make_env
-
-    env = make_env(spec)
+    env = registry.make_env(spec)
     obs, _ = env.reset(seed=seed)
     states = [np.asarray(obs)]
     rng = np.random.default_rng(seed)
@@ -142,11 +140,12 @@ def _load(run_dir: str | Path, name: str) -> dict[str, Any]:
     return snap
 
 
-def _input(states: np.ndarray) -> Any:
+def _input(states: np.ndarray, spec: RunSpec) -> Any:
+    """uint8 observations as the networks' (B, C, H, W) float input in [0, 1]."""
     import torch
 
     x = torch.from_numpy(states).float() / 255.0
-    return x.permute(0, 3, 1, 2) if x.shape[-1] in (1, 3) else x  # maze: (B, H, W, C)
+    return x if registry.info(spec.env.id).channels_first else x.permute(0, 3, 1, 2)
 
 
 @dataclass
@@ -177,7 +176,7 @@ def seed_similarity(run_dir: str | Path, spec: RunSpec, seed: int) -> SeedSimila
     if "practice" not in first:
         raise RunFailure(f"{run_dir}: no practice network in the snapshot (a base run?)")
     states = states_of(spec, seed)
-    x = _input(states)
+    x = _input(states, spec)
     nets = {
         "practice": _features(first["practice"], x, seed),
         "trained": _features(final["q"], x, seed),
@@ -205,7 +204,7 @@ def seed_similarity(run_dir: str | Path, spec: RunSpec, seed: int) -> SeedSimila
 def reference_correlation(run_dir: str | Path, spec: RunSpec, seed: int) -> np.ndarray:
     """Base DQN: conv-3 at initialisation against after RL training (how much RL training
     moves conv-3 when nothing was practised), per filter, NaN for dead in both."""
-    x = _input(states_of(spec, seed))
+    x = _input(states_of(spec, seed), spec)
     init = _features(_load(run_dir, "initial")["q"], x, seed)["conv3"]
     trained = _features(_load(run_dir, "final")["q"], x, seed)["conv3"]
     return filter_correlation(init, trained)

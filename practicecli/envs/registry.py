@@ -1,0 +1,87 @@
+"""What every module needs to know about an environment, in one place.
+
+Modules ask ``info(env_id)`` (grid or game, grid size, pixel size, channels and their
+order, the thesis's threshold) instead of testing id strings, and build environments
+and maze layouts here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import gymnasium as gym
+
+from practicecli.errors import UsageError
+
+if TYPE_CHECKING:
+    from practicecli.config import RunSpec
+    from practicecli.envs.maze import MazeLayout
+
+
+@dataclass(frozen=True)
+class EnvInfo:
+    """One environment id of the thesis."""
+
+    id: str
+    kind: Literal["grid", "game"]  # the Visual Maze, or an Atari game
+    grid: int | None  # N of an N x N maze (None for games)
+    pixels: tuple[int, int]  # (height, width) of one observation
+    channels: int  # RGB (3) on the maze; the 4-frame stack on Atari
+    channels_first: bool  # observations (C, H, W) (Atari) or (H, W, C) (the maze)
+    threshold: float  # the thesis's dotted line (our reading on Atari)
+    x_unit: Literal["episodes", "env steps"]  # the x-axis of its reward curves
+
+    @property
+    def is_grid(self) -> bool:
+        return self.kind == "grid"
+
+
+# The dotted threshold lines. Maze: 0 (Section 5.3.1). The thesis draws Atari thresholds
+# without giving their values; our reading: Pong 0 (as many points won as lost),
+# Breakout 20 and Freeway 20 (well above random play, 1.7 and 0).
+ENVS: dict[str, EnvInfo] = {
+    e.id: e
+    for e in [
+        EnvInfo("maze8", "grid", 8, (80, 80), 3, False, 0.0, "episodes"),
+        EnvInfo("maze16", "grid", 16, (160, 160), 3, False, 0.0, "episodes"),
+        EnvInfo("pong", "game", None, (84, 84), 4, True, 0.0, "env steps"),
+        EnvInfo("breakout", "game", None, (84, 84), 4, True, 20.0, "env steps"),
+        EnvInfo("freeway", "game", None, (84, 84), 4, True, 20.0, "env steps"),
+    ]
+}
+
+
+def info(env_id: str) -> EnvInfo:
+    if env_id not in ENVS:
+        raise UsageError(f"unknown environment {env_id!r} (valid: {', '.join(ENVS)})")
+    return ENVS[env_id]
+
+
+def layout_of(spec: RunSpec) -> MazeLayout:
+    """The maze layout a spec uses: its map file, a seeded random one, or the default."""
+    from practicecli.envs.maze import choose_layout
+
+    e = spec.env
+    grid = info(e.id).grid
+    if grid is None:
+        raise UsageError(
+            f"{e.id} is not a maze (valid: {', '.join(i for i in ENVS if ENVS[i].grid)})"
+        )
+    return choose_layout(grid, e.map_file, e.layout_seed)
+
+
+def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
+    """The environment of a spec, through gymnasium's registry."""
+    e = spec.env
+    i = info(e.id)
+    if i.grid is not None:
+        return gym.make(
+            f"practicecli/VisualMaze-{i.grid}x{i.grid}-v0",
+            max_episode_steps=e.max_episode_steps,
+            map_file=e.map_file,
+            layout_seed=e.layout_seed,
+        )
+    from practicecli.envs.atari import make_atari
+
+    return make_atari(e.id, max_episode_steps=e.max_episode_steps)
