@@ -128,6 +128,7 @@ def test_practice_target_on_stacks(tmp_path, target):
     assert torch.allclose(got, expected, rtol=1e-5, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_everything_from_smoke_runs(cli, tmp_path):
     """`run all` (2 seeds, smoke), then `aggregate all`, `plot all` and `report`: every
     figure and table, the aggregate files, and seven verdicts."""

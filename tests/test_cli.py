@@ -213,6 +213,7 @@ def test_a_closed_pipe_is_not_a_failure():
     assert proc.returncode == 0, err
 
 
+@pytest.mark.slow
 def test_without_a_terminal_progress_is_plain_lines_and_the_plan_comes_first(tmp_path):
     r = _main("run", "fig5.5", "--method", "base", "--profile", "smoke", "--device", "cpu",
               "--results-dir", str(tmp_path / "R"))  # fmt: skip

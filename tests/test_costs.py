@@ -51,6 +51,7 @@ def test_step_counts_equal_the_schedules_for_every_env_and_method(profile):
             assert rl == sum(p.amount for p in phases if isinstance(p, Train))
 
 
+@pytest.mark.slow
 def test_step_counts_equal_what_the_engine_did(tmp_path):
     store = Store(tmp_path)
     store.ensure_writable()

@@ -18,6 +18,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
+
 BASE = ["fig5.5", "--method", "base", "--seeds", "2", "--profile", "smoke", "--device", "cpu"]
 
 

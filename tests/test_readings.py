@@ -281,6 +281,7 @@ def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_pat
     assert set(ref["kind"]) == {"train"}
 
 
+@pytest.mark.slow
 def test_compare_keeps_readings_apart(tmp_path, cli):
     r = tmp_path / "r"
     for name in ("literal", "eps-per-step"):
@@ -367,6 +368,7 @@ def test_oracle_command_json(cli):
 # -- export and import ---------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli):
     src = tmp_path / "src"
     res = cli("run", "fig5.5", "--profile", "smoke", "--results-dir", src, "--device", "cpu")

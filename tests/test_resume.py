@@ -22,6 +22,8 @@ import pytest
 
 from practicecli.store import RunLock
 
+pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
+
 KILL, INT = -signal.SIGKILL, 130  # return codes: killed by SIGKILL; SIGINT handled
 
 # figure, env, and the attempts: (PRACTICECLI_FAULT, resumes a checkpoint, return code).
