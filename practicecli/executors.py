@@ -54,12 +54,10 @@ def cores() -> int:
 def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
     """How many runs go at once under ``--workers auto`` (the default).
 
-    One worker per GPU. On a CPU, maze runs go one per core with one torch thread each:
-    on this project's 2 cores two 1-thread maze8 runs side by side made 1.5x the env
-    steps of one 2-thread run (48 against 31.6 per second, ``practice bench throughput
-    --env maze8`` under ``OMP_NUM_THREADS``); practice steps gain less (5.4 per second in
-    each of two 1-thread workers, 11.4 in one 2-thread run); maze16 was not measured.
-    No more maze workers than the available memory holds (``maze_run_bytes`` each). A
+    One worker per GPU. On a CPU, maze runs go one per core with one torch thread each,
+    which made more env steps per second in all than one run with every thread (the
+    measurement is on the performance page, its ratio in ``data/rates.json`` as
+    ``worker_efficiency``). No more maze workers than the available memory holds (``maze_run_bytes`` each). A
     plan with an Atari run keeps one worker per 4 cores (a paper run holds a 7 GB
     replay). Never more workers than ``specs``, the runs still to do: a lone run gets
     every core.
