@@ -11,7 +11,6 @@ import contextlib
 import functools
 import json
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -22,14 +21,13 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
-    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
 from rich.table import Table
 
-from practicecli import analysis, costs, experiments, figures, interrupts, readings, store
+from practicecli import analysis, costs, experiments, figures, interrupts, progress, readings, store
 from practicecli.config import (
     COMPILE_MODES,
     METHODS,
@@ -42,6 +40,7 @@ from practicecli.config import (
 )
 from practicecli.costs import rates_machine, worker_efficiency
 from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
+from practicecli.progress import PlainReporter, RichReporter
 
 app = typer.Typer(
     name="practice",
@@ -176,13 +175,7 @@ def estimate_seconds(spec: RunSpec) -> float | None:
 
 
 def _fmt_duration(seconds: float | None) -> str:
-    if seconds is None:
-        return "-"
-    if seconds < 90:
-        return f"{seconds:.0f} s"
-    if seconds < 5400:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
+    return progress.fmt_duration(seconds)
 
 
 @app.command("list")
@@ -331,129 +324,6 @@ def oracle_cmd(
 # -- run -------------------------------------------------------------------------------------
 
 
-class RichReporter:
-    """Progress bars for the engine: the run, its phase, and the episode returns."""
-
-    def __init__(self, progress: Progress, overall: TaskID, label: str) -> None:
-        self.progress = progress
-        self.overall = overall
-        self.label = label
-        self.task: TaskID | None = None
-        self.last_return = ""
-
-    def phase_started(
-        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
-    ) -> None:
-        if self.task is not None:
-            self.progress.remove_task(self.task)
-        desc = f"{self.label} [{index + 1}/{count}] {name}"
-        self.task = self.progress.add_task(desc, total=max(total, 1) if total else 1)
-        self.progress.update(self.task, completed=done if total else 1)
-
-    def advance(self, amount: int = 1) -> None:
-        if self.task is not None:
-            self.progress.advance(self.task, amount)
-
-    def episode_done(self, row: dict[str, Any]) -> None:
-        if self.task is not None and row["episode"] % 5 == 0:
-            self.progress.update(
-                self.task,
-                description=f"{self.label} ep {row['episode']} return {row['return']:.0f}",
-            )
-
-    def note(self, message: str) -> None:
-        self.progress.console.print(message, markup=False, highlight=False, soft_wrap=True)
-
-    def close(self) -> None:
-        if self.task is not None:
-            self.progress.remove_task(self.task)
-            self.task = None
-
-
-class PlainReporter:
-    """Progress as plain lines, for output that is not a terminal (a pipe, `nohup`, a CI
-    log), where rich draws no bars: a line when a phase starts, then one every
-    ``interval_s`` seconds: run, phase, position, rate and ETA of the phase."""
-
-    def __init__(self, console: Console, label: str, interval_s: float = 30.0) -> None:
-        self.console, self.label, self.interval_s = console, label, interval_s
-        self.phase, self.unit, self.total, self.done, self.start_done = "", "", 0, 0, 0
-        self.t0 = self.last = time.monotonic()
-        self.last_return: float | None = None
-
-    def _line(self) -> None:
-        self.last = time.monotonic()
-        text = f"{self.label} {self.phase}"
-        if self.total:
-            spent = self.last - self.t0
-            rate = (self.done - self.start_done) / spent if spent > 0 else 0.0
-            eta = _fmt_duration((self.total - self.done) / rate) if rate > 0 else "-"
-            text += f": {self.done}/{self.total} {self.unit}, {rate:.3g}/s, ETA {eta}"
-        if self.last_return is not None:
-            text += f", last return {self.last_return:.0f}"
-        self.console.print(text, markup=False, highlight=False, soft_wrap=True)
-
-    def phase_started(
-        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
-    ) -> None:
-        self.phase = f"[{index + 1}/{count}] {name}"
-        self.unit, self.total, self.done, self.start_done = unit, total, done, done
-        self.t0 = time.monotonic()
-        self._line()
-
-    def advance(self, amount: int = 1) -> None:
-        self.done += amount
-        if time.monotonic() - self.last >= self.interval_s:
-            self._line()
-
-    def episode_done(self, row: dict[str, Any]) -> None:
-        self.last_return = float(row["return"])
-
-    def note(self, message: str) -> None:
-        self.console.print(message, markup=False, highlight=False, soft_wrap=True)
-
-    def close(self) -> None:
-        pass
-
-
-def plan_runs(
-    targets: list[str],
-    profile: str,
-    overrides: dict[str, str],
-    seeds: list[int],
-    methods: list[str] | None = None,
-    envs: list[str] | None = None,
-    reading: readings.Reading | None = None,
-) -> list[tuple[RunSpec, int]]:
-    """The runs TARGETS need, optionally only some methods or environments."""
-    figs = experiments.expand_targets(targets)
-    keys = [k for fig in figs if experiments.needs_runs(fig) for k in fig.run_keys()]
-    for flag, wanted, have in (
-        ("--method", methods, sorted({m for _, m in keys})),
-        ("--env", envs, sorted({e for e, _ in keys})),
-    ):
-        for w in wanted or []:
-            if w not in have:
-                raise UsageError(
-                    f"{flag} {w}: not among the runs of {' '.join(targets)} "
-                    f"(valid: {', '.join(have) or 'none'})"
-                )
-    plan: list[tuple[RunSpec, int]] = []
-    seen = set()
-    for fig in figs:
-        if not experiments.needs_runs(fig):
-            continue
-        for spec in fig.specs(profile, overrides, reading):
-            if (methods and spec.method not in methods) or (envs and spec.env.id not in envs):
-                continue
-            for seed in seeds:
-                key = (spec.config_hash, seed)
-                if key not in seen:
-                    seen.add(key)
-                    plan.append((spec, seed))
-    return plan
-
-
 @app.command()
 @_handle
 def run(
@@ -503,7 +373,7 @@ def run(
     Ctrl-C or SIGTERM checkpoints and exits (130 / 143); rerun the same command to resume.
     """
     from practicecli import executors
-    from practicecli.engine import resolve_device, run_one, torch_threads
+    from practicecli.engine import resolve_device
 
     profile = _profile(profile)
     seed_list = _seeds(seeds)
@@ -516,7 +386,9 @@ def run(
         overrides = {"precision": precision, **overrides}
     if compile_ != "auto":
         overrides = {"compile": compile_, **overrides}
-    plan = plan_runs(targets, profile, overrides, seed_list, method, env, _reading(reading))
+    plan = experiments.plan_runs(
+        targets, profile, overrides, seed_list, method, env, _reading(reading)
+    )
     _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
     todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
@@ -535,7 +407,7 @@ def run(
     err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)
     summary: list[tuple[RunSpec, int, Any, float]] = []
     plain = not err.is_terminal  # a pipe, nohup, a CI log: rich would draw nothing
-    progress = Progress(
+    bars = Progress(
         TextColumn("{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
@@ -545,11 +417,11 @@ def run(
         transient=False,
         disable=plain,
     )
-    with interrupts.deferred(), progress:
-        overall = progress.add_task(f"runs ({profile})", total=len(plan))
+    with interrupts.deferred(), bars:
+        overall = bars.add_task(f"runs ({profile})", total=len(plan))
         labels = [executors.label_of(spec, seed) for spec, seed in plan]
         reporters: dict[str, Any] = {
-            label: PlainReporter(err, label) if plain else RichReporter(progress, overall, label)
+            label: PlainReporter(err, label) if plain else RichReporter(bars, overall, label)
             for label in labels
         }
 
@@ -561,7 +433,7 @@ def run(
                     f"skipped {reporter.label}: another process runs it ({result.holder}); "
                     "`practice status` shows it, `--wait` waits for it"
                 )
-            progress.advance(overall)
+            bars.advance(overall)
             summary.append((spec, seed, result, spent))
             if plain:
                 err.print(
@@ -570,39 +442,8 @@ def run(
                     highlight=False,
                 )
 
-        if opts.executor == "local" and opts.workers == 1:
-            assert dev is not None
-            with torch_threads(opts.threads):
-                for spec, seed in plan:
-                    reporter = reporters[executors.label_of(spec, seed)]
-                    t0 = time.monotonic()
-                    try:
-                        result = run_one(spec, seed, results, dev, reporter, wait=wait)
-                    finally:
-                        reporter.close()
-                    done(spec, seed, result, time.monotonic() - t0)
-                    signum = interrupts.pending()
-                    if signum is not None and len(summary) < len(plan):
-                        raise Interrupted(
-                            signum,
-                            f"interrupted by {interrupts.name(signum)} between runs; "
-                            "rerun the same command to go on",
-                        )
-        else:
-
-            def dispatch(label: str, kind: str, payload: Any) -> None:
-                r = reporters[label]
-                if kind == "phase":
-                    r.phase_started(*payload)
-                elif kind == "advance":
-                    r.advance(payload)
-                elif kind == "episode":
-                    r.episode_done(payload)
-                else:
-                    r.note(payload)
-
-            where = str(dev) if dev is not None else device
-            executors.execute(plan, results.root, where, opts, dispatch, done)
+        where = str(dev) if dev is not None else device
+        executors.execute(plan, results.root, where, opts, reporters.__getitem__, done)
     on = f"device {dev}" if dev is not None else f"Ray, device {device}"
     table = Table(title=f"Runs in {results_dir} (profile {profile}, {on})")
     table.add_column("run", no_wrap=True)

@@ -24,12 +24,11 @@ import io
 import logging
 import os
 import random
-import sys
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -53,6 +52,7 @@ from practicecli.methods import (
     needs_practice_network,
 )
 from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer_layers
+from practicecli.progress import NullReporter, Reporter
 from practicecli.replay import Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
 
@@ -61,36 +61,6 @@ CHECKPOINT_PREV = "_checkpoint.prev.pt"
 # compile=auto compiles the DQN update of runs with at least this many RL env steps
 # (Atari quick and paper): about 30 s of compiling here, repaid in about 40,000 steps.
 COMPILE_AUTO_MIN_STEPS = 100_000
-
-
-class Reporter(Protocol):
-    """What the engine tells the outside world (the CLI draws progress bars)."""
-
-    def phase_started(
-        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
-    ) -> None: ...
-
-    def advance(self, amount: int = 1) -> None: ...
-
-    def episode_done(self, row: dict[str, Any]) -> None: ...
-
-    def note(self, message: str) -> None: ...
-
-
-class NullReporter:
-    def phase_started(
-        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
-    ) -> None:
-        pass
-
-    def advance(self, amount: int = 1) -> None:
-        pass
-
-    def episode_done(self, row: dict[str, Any]) -> None:
-        pass
-
-    def note(self, message: str) -> None:
-        print(message, file=sys.stderr)
 
 
 def resolve_device(device: str) -> torch.device:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from practicecli import interrupts
+from practicecli import interrupts, progress
 from practicecli.config import RunSpec, from_dict, to_dict
 from practicecli.errors import Interrupted, PracticeError, RunFailure, UsageError, positive_int
 
@@ -57,10 +57,10 @@ def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
     One worker per GPU. On a CPU, maze runs go one per core with one torch thread each,
     which made more env steps per second in all than one run with every thread (the
     measurement is on the performance page, its ratio in ``data/rates.json`` as
-    ``worker_efficiency``). No more maze workers than the available memory holds (``maze_run_bytes`` each). A
-    plan with an Atari run keeps one worker per 4 cores (a paper run holds a 7 GB
-    replay). Never more workers than ``specs``, the runs still to do: a lone run gets
-    every core.
+    ``worker_efficiency``). No more maze workers than the available memory holds
+    (``maze_run_bytes`` each). A plan with an Atari run keeps one worker per 4 cores
+    (a paper run holds a 7 GB replay). Never more workers than ``specs``, the runs still
+    to do: a lone run gets every core.
     """
     import torch
 
@@ -121,42 +121,6 @@ def threads_per_run(options: Options) -> int:
 # -- what runs in a worker ---------------------------------------------------------------
 
 
-class QueueReporter:
-    """The engine's reporter inside a worker: events to the driver, progress batched."""
-
-    def __init__(self, queue: Any, label: str) -> None:
-        self.queue, self.label = queue, label
-        self._pending = 0
-        self._sent = time.monotonic()
-
-    def _put(self, kind: str, payload: Any) -> None:
-        self.queue.put((self.label, kind, payload))
-
-    def phase_started(
-        self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
-    ) -> None:
-        self._flush()
-        self._put("phase", (index, count, name, total, unit, done))
-
-    def advance(self, amount: int = 1) -> None:
-        self._pending += amount
-        if time.monotonic() - self._sent > 0.5:
-            self._flush()
-
-    def _flush(self) -> None:
-        if self._pending:
-            self._put("advance", self._pending)
-            self._pending = 0
-        self._sent = time.monotonic()
-
-    def episode_done(self, row: dict[str, Any]) -> None:
-        if row["episode"] % 5 == 0:
-            self._put("episode", {"episode": row["episode"], "return": row["return"]})
-
-    def note(self, message: str) -> None:
-        self._put("note", message)
-
-
 def label_of(spec: RunSpec, seed: int) -> str:
     return f"{spec.env.id}/{spec.method} seed {seed}"
 
@@ -172,7 +136,7 @@ def _run_in_worker(
 
     torch.set_num_threads(threads)
     spec = from_dict(spec_dict)
-    reporter = QueueReporter(queue, label_of(spec, seed))
+    reporter = progress.QueueReporter(queue, label_of(spec, seed))
     try:
         with interrupts.deferred():
             return run_one(spec, seed, Store(root), resolve_device(device), reporter, wait)
@@ -232,6 +196,7 @@ def _local_task(
 
 Dispatch = Callable[[str, str, Any], None]  # (run label, event kind, payload)
 Done = Callable[[RunSpec, int, Any, float], None]  # (spec, seed, RunResult, seconds)
+ReporterOf = Callable[[str], Any]  # run label -> its progress.Reporter in the driver
 
 
 def execute(
@@ -239,14 +204,56 @@ def execute(
     root: Path,
     device: str,
     options: Options,
-    dispatch: Dispatch,
+    reporter_of: ReporterOf,
     done: Done,
 ) -> None:
-    """Run every job; ``dispatch`` gets worker events, ``done`` each finished run."""
+    """Run every job, here (one local worker), in local worker processes, or on Ray;
+    ``reporter_of`` gives each run's reporter, ``done`` gets each finished run."""
+    if options.executor == "local" and options.workers == 1:
+        _execute_inline(jobs, root, device, options, reporter_of, done)
+        return
+
+    def dispatch(label: str, kind: str, payload: Any) -> None:
+        progress.deliver(reporter_of(label), kind, payload)
+
     if options.executor == "ray":
         _execute_ray(jobs, root, device, options, dispatch, done)
     else:
         _execute_pool(jobs, root, device, options, dispatch, done)
+
+
+def _execute_inline(
+    jobs: Sequence[tuple[RunSpec, int]],
+    root: Path,
+    device: str,
+    options: Options,
+    reporter_of: ReporterOf,
+    done: Done,
+) -> None:
+    """One run after another in this process, with ``options.threads`` torch threads
+    (every core if unset); a signal stops the run in progress at a checkpoint and no
+    further run starts."""
+    from practicecli.engine import resolve_device, run_one, torch_threads
+    from practicecli.store import Store
+
+    dev = resolve_device(device.split(":")[0] if device.startswith("cuda") else device)
+    results = Store(root)
+    with torch_threads(options.threads):
+        for k, (spec, seed) in enumerate(jobs):
+            reporter = reporter_of(label_of(spec, seed))
+            t0 = time.monotonic()
+            try:
+                result = run_one(spec, seed, results, dev, reporter, wait=options.wait)
+            finally:
+                reporter.close()
+            done(spec, seed, result, time.monotonic() - t0)
+            signum = interrupts.pending()
+            if signum is not None and k < len(jobs) - 1:
+                raise Interrupted(
+                    signum,
+                    f"interrupted by {interrupts.name(signum)} between runs; "
+                    "rerun the same command to go on",
+                )
 
 
 def _drain(queue: Any, dispatch: Dispatch) -> None:

@@ -217,3 +217,41 @@ def file_name(fig: Figure, reading: Reading | str | None) -> str:
 def needs_runs(fig: Figure) -> bool:
     """Tables and environment pictures need no training runs."""
     return fig.kind in ("reward", "epsilon", "activations")
+
+
+def plan_runs(
+    targets: list[str],
+    profile: str,
+    overrides: dict[str, str],
+    seeds: list[int],
+    methods: list[str] | None = None,
+    envs: list[str] | None = None,
+    reading: Reading | None = None,
+) -> list[tuple[RunSpec, int]]:
+    """The runs TARGETS need, optionally only some methods or environments."""
+    figs = expand_targets(targets)
+    keys = [k for fig in figs if needs_runs(fig) for k in fig.run_keys()]
+    for flag, wanted, have in (
+        ("--method", methods, sorted({m for _, m in keys})),
+        ("--env", envs, sorted({e for e, _ in keys})),
+    ):
+        for w in wanted or []:
+            if w not in have:
+                raise UsageError(
+                    f"{flag} {w}: not among the runs of {' '.join(targets)} "
+                    f"(valid: {', '.join(have) or 'none'})"
+                )
+    plan: list[tuple[RunSpec, int]] = []
+    seen = set()
+    for fig in figs:
+        if not needs_runs(fig):
+            continue
+        for spec in fig.specs(profile, overrides, reading):
+            if (methods and spec.method not in methods) or (envs and spec.env.id not in envs):
+                continue
+            for seed in seeds:
+                key = (spec.config_hash, seed)
+                if key not in seen:
+                    seen.add(key)
+                    plan.append((spec, seed))
+    return plan
