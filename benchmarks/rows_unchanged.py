@@ -1,0 +1,62 @@
+"""Refactoring must not change results: a smoke run of every method, made by an older
+commit and by this checkout, must give identical rows.
+
+    python benchmarks/rows_unchanged.py 138b93b
+
+Runs maze8 base, one-step, iterative (fig5.10) and breakout shared (fig5.13) at the
+smoke profile under the `literal` reading (what every older commit ran), with one torch
+thread, once from a `git worktree` of the commit and once from this checkout, then
+compares every column the two share of episodes.parquet and _steps.parquet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(code: Path, results: Path, new: bool) -> None:
+    cmd = [sys.executable, "-m", "practicecli", "run", "fig5.10", "fig5.13", "--env", "maze8",
+           "--env", "breakout", "--method", "base", "--method", "one-step", "--method",
+           "iterative", "--method", "shared", "--profile", "smoke", "--device", "cpu",
+           "--workers", "1", "--threads-per-run", "1", "--results-dir", str(results)]  # fmt: skip
+    if new:
+        cmd += ["--reading", "literal"]
+    env = {**os.environ, "PYTHONPATH": str(code)}
+    subprocess.run(cmd, check=True, env=env, capture_output=True, cwd=code)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("commit")
+    args = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="rows-unchanged-"))
+    old = work / "old"
+    subprocess.run(["git", "worktree", "add", "-q", str(old), args.commit], cwd=ROOT, check=True)
+    try:
+        run(old, work / "R-old", new=False)
+        run(ROOT, work / "R-new", new=True)
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT)
+    report = {}
+    for d in sorted((work / "R-old" / "runs").iterdir()):
+        other = work / "R-new" / "runs" / d.name
+        for name in ("episodes.parquet", "_steps.parquet"):
+            a, b = pd.read_parquet(d / name), pd.read_parquet(other / name)
+            cols = [c for c in a.columns if c in b.columns]
+            report[f"{d.name}/{name}"] = bool(a[cols].equals(b[cols])) and len(a) > 0
+    print(json.dumps({"commit": args.commit, "identical": all(report.values()), "files": report},
+                     indent=2))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
