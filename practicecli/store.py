@@ -19,6 +19,7 @@ renamed into place, so a crash leaves either the old file or the new one.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import json
@@ -387,7 +388,11 @@ def file_checksum(path: Path, chunk: int = 1 << 24) -> str:
 # -- provenance ------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
+    """The commit of the code this process runs: read once, at the first manifest a
+    process writes (asking again later would name whatever the checkout has moved to
+    since, while the process keeps running the code it imported)."""
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(
