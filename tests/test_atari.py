@@ -175,7 +175,9 @@ def test_everything_from_smoke_runs(cli, tmp_path):
     assert r.exit_code == 0, r.output
     assert r.output.count("**Verdict:") == 7
     assert "runs missing" not in r.output
-    assert "conv-3 filter i vs filter i" in r.output and "fewer interactions" in r.output
+    assert "share of live conv-3 filters with correlation" in r.output  # claim 7, both games
+    assert "breakout interactions: shared mean" in r.output  # claim 6's third comparison
+    assert r.output.count("Rule: ") == 7
 
 
 def test_plateau_early_stopping_rule(tmp_path):
