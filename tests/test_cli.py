@@ -60,7 +60,7 @@ def test_rerun_skips_finished_runs(smoke_results):
         "cpu",
     )
     assert r.exit_code == 0
-    assert r.output.count("skipped") == 4
+    assert r.output.count("│ skipped") == 4  # the summary table: every run skipped
 
 
 def test_plot_writes_png_and_pdf(smoke_results):
@@ -164,7 +164,10 @@ def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
     md = (tmp_path / "fig6.1.md").read_text()
     cka = [float(line.split("|")[2]) for line in md.splitlines() if line.startswith("| conv")]
     assert len(cka) == 3 and all(0.0 <= v <= 1.0 + 1e-9 for v in cka)
-    assert "framed red: filters" in md
+    assert "Framed red (seed 0): filter " in md
+    seeds = [line for line in md.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
+    assert len(seeds) == 2  # both one-step seeds pooled, one row each
+    assert "For one-step the dense layer (fc) is never transferred" in md
 
 
 def _main(*args: str, **kw):
