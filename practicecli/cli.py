@@ -525,7 +525,7 @@ def _plan_line(
     wall = sum(ests) / (workers * worker_efficiency()) if workers > 1 else sum(ests)
     resume = sum(st == "resume" for st in states)
     return (
-        f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} resuming), "
+        f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} from a checkpoint), "
         f"{len(plan) - todo} done; estimated {_fmt_duration(wall)} with {workers} at once "
         "(`--dry-run` shows the plan)"
     )
