@@ -145,7 +145,9 @@ def seed_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray, str]:
     rows = []
     for seed in runs.seeds:
         d = df[df["seed"] == seed].sort_values("episode")
-        y = stats.moving_average(d["return"].to_numpy(), ATARI_WINDOW)
+        # drawn from the first game on: the mean of up to the last 100 games (the
+        # threshold crossing, per_seed_scores, waits for 100)
+        y = stats.moving_average(d["return"].to_numpy(), ATARI_WINDOW, full=False)
         rows.append(stats.on_grid(d["env_step"].to_numpy(), y, grid))
     return grid, np.array(rows), "env steps"
 

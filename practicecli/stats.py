@@ -99,17 +99,21 @@ def on_grid(x: np.ndarray, y: np.ndarray, grid: np.ndarray) -> np.ndarray:
     return out
 
 
-def moving_average(y: np.ndarray, window: int) -> np.ndarray:
-    """Mean of the last ``window`` values at each point; NaN until ``window`` values
-    exist (only full windows count, so one lucky first episode cannot "reach" a
-    threshold that a 10-episode mean is meant to reach)."""
+def moving_average(y: np.ndarray, window: int, full: bool = True) -> np.ndarray:
+    """Mean of the last ``window`` values at each point. ``full`` (for thresholds): NaN
+    until ``window`` values exist, so one lucky first episode cannot "reach" what a
+    10-episode mean is meant to reach; otherwise (for drawing a curve) the mean of the
+    values so far until the window fills."""
     y = np.asarray(y, dtype=float)
     if window <= 1 or len(y) == 0:
         return y.copy()
+    c = np.cumsum(np.insert(y, 0, 0.0))
     out = np.full(len(y), np.nan)
     if len(y) >= window:
-        c = np.cumsum(np.insert(y, 0, 0.0))
         out[window - 1 :] = (c[window:] - c[:-window]) / window
+    if not full:
+        head = min(window - 1, len(y))
+        out[:head] = c[1 : head + 1] / np.arange(1, head + 1)
     return out
 
 

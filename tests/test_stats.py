@@ -66,6 +66,10 @@ def test_moving_average_counts_only_full_windows():
     got = stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 2)
     assert np.isnan(got[0]) and np.allclose(got[1:], [1, 3, 5])
     assert np.isnan(stats.moving_average(np.array([5.0, 5.0]), 3)).all()
+    # for drawing, the mean so far until the window fills
+    assert np.allclose(
+        stats.moving_average(np.array([0.0, 2.0, 4.0, 6.0]), 3, full=False), [0, 1, 2, 4]
+    )
     # A lucky first episode does not reach a threshold on its own.
     smooth = stats.moving_average(np.array([20.0] + [-50.0] * 9 + [40.0] * 10), 10)
     # Episode 15's window (6-15): (5 * -50 + 5 * 40) / 10 = -5; episode 16's: (4 * -50 +
