@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import dataclasses
 import functools
 import json
 import sys
@@ -367,6 +368,14 @@ def run(
     gpus: Annotated[
         float, typer.Option("--gpus-per-run", help="ray: GPUs per run (fractions share one).")
     ] = 0.0,
+    tensorboard: Annotated[
+        Path | None,
+        typer.Option(
+            "--tensorboard",
+            help="Write TensorBoard scalars live, one sub-directory per run "
+            "(needs practicecli[tensorboard]).",
+        ),
+    ] = None,
 ) -> None:
     """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed.
 
@@ -395,6 +404,13 @@ def run(
     opts = _executor_options(
         executor, workers, threads_per_run, address, cpus, gpus, wait, device, todo
     )
+    if tensorboard is not None:
+        from practicecli import tblog
+
+        tblog.writer_class()  # a one-line usage error if the extra is missing
+        if tensorboard.exists() and not tensorboard.is_dir():
+            raise UsageError(f"--tensorboard {tensorboard}: is a file, not a directory")
+        opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
     if dry_run:
         _print_plan(plan, results, opts.workers if opts.executor == "local" else 1)
         return
@@ -814,7 +830,13 @@ def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
 @app.command("export")
 @_handle
 def export_runs(
-    to: Annotated[Path, typer.Option("--to", help="The directory to bank the runs in.")],
+    what: Annotated[
+        str,
+        typer.Argument(
+            metavar="[WHAT]", help="store (default): bank the runs; tensorboard: their scalars."
+        ),
+    ] = "store",
+    to: Annotated[Path, typer.Option("--to", help="The directory to write into.")] = Path(),
     results_dir: ResultsDir = Path("results"),
     snapshots: Annotated[
         str, typer.Option("--snapshots", help="conv (conv layers only), all or none.")
@@ -822,10 +844,22 @@ def export_runs(
 ) -> None:
     """Copy every finished run, without checkpoints, into another store (banked
     evidence): rows, step logs, manifests, snapshots. A run already there with the same
-    rows is skipped; one with different rows is refused (exit 1) and nothing is written."""
+    rows is skipped; one with different rows is refused (exit 1) and nothing is written.
+    `practice export tensorboard --to DIR` writes every run's scalars for TensorBoard."""
     from practicecli import bank
 
+    if what not in ("store", "tensorboard"):
+        raise UsageError(f"export {what}: unknown (valid: store, tensorboard)")
+    if to == Path():
+        raise UsageError("export: --to DIR is required (the directory to write into)")
     src = _existing_store(results_dir, "--results-dir")
+    if what == "tensorboard":
+        from practicecli import tblog
+
+        for name, happened in tblog.export(src, to):
+            out.print(f"{name}: {happened}", markup=False)
+        out.print(f"wrote TensorBoard scalars to {to} (tensorboard --logdir {to})", markup=False)
+        return
     if to.resolve() == src.root.resolve():
         raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
     _print_copy(bank.copy_runs([src], store.Store(to), snapshots), f"exported to {to}")  # type: ignore[arg-type]
@@ -927,14 +961,32 @@ def aggregate(
 def report(
     results_dir: ResultsDir = Path("results"),
     output: Annotated[Path | None, typer.Option("--output", help="Write markdown here.")] = None,
+    html: Annotated[
+        Path | None,
+        typer.Option(
+            "--html",
+            help="Write one self-contained web page here (figures embedded; no markdown "
+            "on stdout unless --output is given too).",
+        ),
+    ] = None,
     profile: Annotated[str | None, typer.Option("--profile")] = None,
     reading: ReadingOpt = None,
 ) -> None:
     """A markdown report: each claim of the thesis with our numbers and a verdict."""
     from practicecli import report as rep
 
+    if profile is not None:
+        _profile(profile)
     results = store.Store(results_dir)
     results.check_schema()
+    if html is not None:
+        from practicecli import bench, html_report
+
+        page = html_report.render(results, profile, _reading(reading), bench.machine())
+        store.write_text(html, page)
+        out.print(f"wrote {html}", markup=False)
+        if output is None:
+            return
     text = rep.build_report(results, profile, _reading(reading))
     if output is None:
         sys.stdout.write(text)

@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from practicecli import faults, interrupts, losses, store
+from practicecli import faults, interrupts, losses, store, tblog
 from practicecli.config import RunSpec, to_dict
 from practicecli.envs import registry
 from practicecli.envs.state import env_state, restore_env_state
@@ -122,6 +122,7 @@ class Engine:
         run_dir: Path,
         device: torch.device,
         reporter: Reporter | None = None,
+        tensorboard: Path | None = None,
     ) -> None:
         self.spec = spec
         self.seed = seed
@@ -134,6 +135,8 @@ class Engine:
         self._first_practice = practices[0] if practices else -1
         self.rows: list[dict[str, Any]] = []
         self.step_rows: list[dict[str, Any]] = []
+        self.tensorboard = tensorboard  # write scalars live here (tblog), or not
+        self.scalars: tblog.RunScalars | None = None
         self._build()
 
     # -- construction ----------------------------------------------------------------
@@ -252,6 +255,9 @@ class Engine:
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
         self._maybe_resume()
+        if self.tensorboard is not None:
+            self.scalars = tblog.RunScalars(self.tensorboard / tblog.name_of(self.spec, self.seed))
+            self.scalars.catch_up(self.rows, self.step_rows)
         if self.arithmetic is None:  # a new run: what it computes with, for good
             self.arithmetic = {
                 "torch_threads": torch.get_num_threads(),
@@ -312,6 +318,9 @@ class Engine:
         not keep them: the engine's bound methods in ``_update_fns`` form a reference
         cycle that only the cyclic collector frees, and dynamo's caches keep compiled
         graphs (and through them the networks) until reset. The engine is unusable after."""
+        scalars = self.__dict__.get("scalars")
+        if scalars is not None:
+            scalars.close()
         for env in (self.__dict__.get("env"), self.__dict__.get("_eval_env")):
             if env is not None:
                 with contextlib.suppress(Exception):
@@ -511,7 +520,10 @@ class Engine:
                 if game_over(term, trunc, info):
                     break
             c.eval_episodes += 1
-            self.rows.append(self._row(c.episode, total, length, 0.0, bool(term), "eval"))
+            row = self._row(c.episode, total, length, 0.0, bool(term), "eval")
+            self.rows.append(row)
+            if self.scalars is not None:
+                self.scalars.episode(row)
 
     def _should_stop_early(self) -> bool:
         """The plateau rule: no new best 100-episode mean for ``patience`` RL steps."""
@@ -626,6 +638,8 @@ class Engine:
         c.episode += 1
         self._obs = None
         self.reporter.episode_done(row)
+        if self.scalars is not None:
+            self.scalars.episode(row)
 
     def _row(
         self, episode: int, ret: float, length: int, eps: float, terminated: bool, kind: str
@@ -659,16 +673,17 @@ class Engine:
                     f"run {self.run_dir.name}: the {kind} loss became {mean} at gradient step "
                     f"{grad_step}; stopped (the last good checkpoint is kept)"
                 )
-            self.step_rows.append(
-                {
-                    "kind": kind,
-                    "phase": self.counters.phase,
-                    "env_step": self.counters.env_step,
-                    "grad_step": grad_step,
-                    "loss": mean,
-                    "epsilon": eps,
-                }
-            )
+            step_row = {
+                "kind": kind,
+                "phase": self.counters.phase,
+                "env_step": self.counters.env_step,
+                "grad_step": grad_step,
+                "loss": mean,
+                "epsilon": eps,
+            }
+            self.step_rows.append(step_row)
+            if self.scalars is not None:
+                self.scalars.loss(step_row)
             self._loss_sum[kind].zero_()
             self._loss_n[kind] = 0
 
@@ -922,6 +937,8 @@ class Engine:
 
     def _finish(self) -> None:
         self.counters.wall_s = self._wall()
+        if self.scalars is not None:
+            self.scalars.flush()
         self._write_rows()
         self._write_manifest("done")
         for name in (
@@ -984,6 +1001,7 @@ def run_one(
     device: torch.device,
     reporter: Reporter | None = None,
     wait: bool = False,
+    tensorboard: Path | None = None,
 ) -> RunResult:
     """Run (or skip, or resume) one run in the store, holding its lock.
 
@@ -1006,7 +1024,7 @@ def run_one(
         if done is not None:
             return done
         store.remove_partial_files(run_dir)  # writes a kill cut short
-        engine = Engine(spec, seed, run_dir, device, reporter)
+        engine = Engine(spec, seed, run_dir, device, reporter, tensorboard)
         try:
             return engine.run()
         except RunFailure as exc:

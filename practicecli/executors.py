@@ -42,6 +42,7 @@ class Options:
     gpus_per_run: float = 0.0  # ray (fractions share a GPU)
     wait: bool = False  # wait for runs another process holds
     max_retries: int = 3  # ray: a task whose worker died is retried (and resumes)
+    tensorboard: str | None = None  # write TensorBoard scalars live under this directory
 
 
 def cores() -> int:
@@ -127,7 +128,7 @@ def label_of(spec: RunSpec, seed: int) -> str:
 
 def _run_in_worker(
     spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool,
-    queue: Any,
+    queue: Any, tensorboard: str | None = None,
 ) -> Any:  # fmt: skip
     import torch
 
@@ -139,7 +140,8 @@ def _run_in_worker(
     reporter = progress.QueueReporter(queue, label_of(spec, seed))
     try:
         with interrupts.deferred():
-            return run_one(spec, seed, Store(root), resolve_device(device), reporter, wait)
+            board = Path(tensorboard) if tensorboard else None
+            return run_one(spec, seed, Store(root), resolve_device(device), reporter, wait, board)
     finally:
         reporter._flush()
 
@@ -179,14 +181,17 @@ def _exit_with_driver() -> None:
 
 
 def _local_task(
-    spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool
-) -> Any:
+    spec_dict: dict[str, Any], seed: int, root: str, device: str, threads: int, wait: bool,
+    tensorboard: str | None = None,
+) -> Any:  # fmt: skip
     if _STOP is not None and _STOP.is_set():
         # The pool hands a worker one job ahead, which the driver cannot cancel: a job
         # that had not started when the signal came is not started now.
         return None
     try:
-        return _run_in_worker(spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE)
+        return _run_in_worker(
+            spec_dict, seed, root, device, threads, wait, _WORKER_QUEUE, tensorboard
+        )
     finally:
         if _orphaned():  # nobody is left to take the result or give more work
             os._exit(1)
@@ -243,7 +248,10 @@ def _execute_inline(
             reporter = reporter_of(label_of(spec, seed))
             t0 = time.monotonic()
             try:
-                result = run_one(spec, seed, results, dev, reporter, wait=options.wait)
+                board = Path(options.tensorboard) if options.tensorboard else None
+                result = run_one(
+                    spec, seed, results, dev, reporter, wait=options.wait, tensorboard=board
+                )
             finally:
                 reporter.close()
             done(spec, seed, result, time.monotonic() - t0)
@@ -278,6 +286,7 @@ def _execute_pool(
     ctx = multiprocessing.get_context("spawn")
     queue, stop = ctx.Queue(), ctx.Event()
     threads = threads_per_run(options)
+    board = str(Path(options.tensorboard).resolve()) if options.tensorboard else None
     started: dict[cf.Future[Any], tuple[RunSpec, int, float]] = {}
     with cf.ProcessPoolExecutor(
         max_workers=options.workers,
@@ -286,7 +295,7 @@ def _execute_pool(
         initargs=(queue, stop),
     ) as pool:
         for spec, seed in jobs:
-            args = (to_dict(spec), seed, str(root), device, threads, options.wait)
+            args = (to_dict(spec), seed, str(root), device, threads, options.wait, board)
             started[pool.submit(_local_task, *args)] = (spec, seed, time.monotonic())
         _collect(started, lambda: _drain(queue, dispatch), done, pool, stop)
         _drain(queue, dispatch)
@@ -436,10 +445,12 @@ def _execute_ray(
             retry_exceptions=False,
         )
         threads = threads_per_run(options)
+        # the workers write it: a shared file system on a multi-machine cluster
+        board = str(Path(options.tensorboard).resolve()) if options.tensorboard else None
         refs: dict[Any, tuple[RunSpec, int, float]] = {}
         for spec, seed in jobs:
             args = (to_dict(spec), seed, str(root.resolve()), device, threads, options.wait)
-            refs[task.remote(*args, queue)] = (spec, seed, time.monotonic())
+            refs[task.remote(*args, queue, board)] = (spec, seed, time.monotonic())
 
         def poll() -> None:
             n = queue.qsize()

@@ -219,6 +219,41 @@ class Judged:
     verdict: str  # "supported", "not supported" or "inconclusive"
 
 
+@dataclass
+class Outcome:
+    """What the report says about one claim: the numbers (markdown bullets) and the
+    verdict, with what it rests on (profile, reading, seeds)."""
+
+    details: list[str]
+    verdict: str  # "supported", "inconclusive (only 2 seeds); the numbers lean: ...", ...
+    context: str = ""  # "profile paper, reading careful, 5 seeds per run"
+
+    def lines(self) -> list[str]:
+        tail = f" ({self.context})" if self.context else ""
+        return [*self.details, f"- **Verdict: {self.verdict}**{tail}"]
+
+
+@dataclass
+class ClaimResult:
+    claim: Claim
+    metrics: str  # the metrics' definitions, one sentence
+    rule: str
+    outcome: Outcome
+
+    @property
+    def verdict(self) -> str:
+        return self.outcome.verdict
+
+    @property
+    def category(self) -> str:
+        """supported, not supported, inconclusive or infeasible (the summary's column)."""
+        v = self.outcome.verdict
+        for word in ("infeasible", "not supported", "supported"):
+            if v.startswith(word):
+                return word
+        return "inconclusive"
+
+
 def difference_ci(
     a: np.ndarray, b: np.ndarray, statistic: str, seed: int = stats.BOOTSTRAP_SEED
 ) -> tuple[float, float, float, float]:
@@ -363,14 +398,15 @@ def feasible(reading: Reading) -> bool:
     return all(not _infeasible(c, reading) for c in CLAIMS if c.number in (1, 4))
 
 
-def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | None:
+def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> Outcome | None:
     if not fr.missing:
         return None
     which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
-    return [
-        f"- **Verdict: inconclusive** (runs missing: {which}; make them with "
-        f"`{analysis.command_for(fig.id, fr.profile)}`)"
-    ]
+    return Outcome(
+        [],
+        f"inconclusive (runs missing: {which}; make them with "
+        f"`{analysis.command_for(fig.id, fr.profile)}`)",
+    )
 
 
 # -- the claims ----------------------------------------------------------------------------
@@ -378,7 +414,7 @@ def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> list[str] | No
 
 def _compared_claim(
     results: store.Store, claim: Claim, profile: str | None, reading: Reading
-) -> list[str]:
+) -> Outcome:
     runs: dict[tuple[str, str], analysis.MethodRuns] = {}
     prof = "paper"
     needed = {(c.env, m) for c in claim.comparisons for m in (c.a, c.b)}
@@ -420,11 +456,9 @@ def _compared_claim(
     infeasible = _infeasible(claim, reading)
     if infeasible:
         verdict = f"{infeasible}; {verdict}"
-    return [
-        *lines,
-        f"- **Verdict: {verdict}** (profile {prof}, reading {reading.name}, "
-        f"{min(seeds)} seeds per run)",
-    ]
+    return Outcome(
+        lines, verdict, f"profile {prof}, reading {reading.name}, {min(seeds)} seeds per run"
+    )
 
 
 def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
@@ -440,7 +474,7 @@ def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
 
 def _activation_claim(
     results: store.Store, claim: Claim, profile: str | None, reading: Reading
-) -> list[str]:
+) -> Outcome:
     from practicecli import similarity
 
     lines: list[str] = []
@@ -483,44 +517,66 @@ def _activation_claim(
         )
         verdicts.append(f"{panel.env}: {verdict}")
     if not verdicts:
-        return [*lines, "- **Verdict: inconclusive** (no runs for either figure)"]
+        return Outcome(lines, "inconclusive", "no runs for either figure")
     partial = ["one of the two figures only"] if len(verdicts) < 2 else []
     verdict = _caveated("; ".join(verdicts), seeds, prof, partial)
-    return [*lines, f"- **Verdict: {verdict}** (profile {prof}, reading {reading.name})"]
+    return Outcome(lines, verdict, f"profile {prof}, reading {reading.name}")
 
 
-def build_report(
+def assess(
     results: store.Store, profile: str | None = None, reading: Reading | None = None
-) -> str:
+) -> list[ClaimResult]:
+    """Every claim judged on the runs of ``reading`` (the default reading if None)."""
     r = readings.get(reading)
-    out = [
-        "# Does the thesis hold up?",
-        "",
-        "Each claim in the thesis's words, its rule (declared before the runs), our numbers "
-        "with 95% bootstrap intervals over seeds, and a verdict.",
-        "",
-        f"Reading of the open maze settings: `{r.name}` ({r.describe_overrides()}; "
-        "`practice readings`). Runs of other readings are not used.",
-        "",
-    ]
     any_runs = results.runs.is_dir() and bool(results.manifests())
     if not any_runs:
         raise PracticeError(
             f"no runs in {results.root}; make them with `practice run fig5.5 fig5.10 --seeds 5 "
             f"--profile quick`"
         )
+    out = []
     for claim in CLAIMS:
-        out += [f"## Claim {claim.number} ({claim.figure})", "", f"> {claim.words}", ""]
         if claim.comparisons:
             metrics = dict.fromkeys(c.metric for c in claim.comparisons)
-            out += ["Metrics: " + "; ".join(METRIC_WORDS[m] for m in metrics) + ".", ""]
-            out += ["Rule: " + "; ".join(c.rule() for c in claim.comparisons) + ".", ""]
+            words = "; ".join(METRIC_WORDS[m] for m in metrics) + "."
+            rule = "; ".join(c.rule() for c in claim.comparisons) + "."
         else:
-            out += [f"Rule: {CLAIM7_RULE}.", ""]
+            words, rule = "", f"{CLAIM7_RULE}."
         handler = _activation_claim if claim.number == 7 else _compared_claim
         try:
-            out += handler(results, claim, profile, r)
+            outcome = handler(results, claim, profile, r)
         except PracticeError as exc:
-            out += [f"- **Verdict: inconclusive** ({exc})"]
+            outcome = Outcome([], f"inconclusive ({exc})")
+        out.append(ClaimResult(claim, words, rule, outcome))
+    return out
+
+
+def intro(reading: Reading) -> list[str]:
+    return [
+        "Each claim in the thesis's words, its rule (declared before the runs), our numbers "
+        "with 95% bootstrap intervals over seeds, and a verdict.",
+        f"Reading of the open maze settings: `{reading.name}` ({reading.describe_overrides()}; "
+        "`practice readings`). Runs of other readings are not used.",
+    ]
+
+
+def to_markdown(claims: Sequence[ClaimResult], reading: Reading) -> str:
+    out = ["# Does the thesis hold up?", ""]
+    for paragraph in intro(reading):
+        out += [paragraph, ""]
+    for cr in claims:
+        claim = cr.claim
+        out += [f"## Claim {claim.number} ({claim.figure})", "", f"> {claim.words}", ""]
+        if cr.metrics:
+            out += [f"Metrics: {cr.metrics}", ""]
+        out += [f"Rule: {cr.rule}", ""]
+        out += cr.outcome.lines()
         out.append("")
     return "\n".join(out)
+
+
+def build_report(
+    results: store.Store, profile: str | None = None, reading: Reading | None = None
+) -> str:
+    r = readings.get(reading)
+    return to_markdown(assess(results, profile, r), r)

@@ -75,7 +75,7 @@ def atari(results, env, method, early, late, switch=50, extra=0, spread=0.0):
 def verdict_of(results, number, reading="careful"):
     claim = next(c for c in report.CLAIMS if c.number == number)
     r = report.readings.get(reading)
-    lines = report._compared_claim(results, claim, None, r)
+    lines = report._compared_claim(results, claim, None, r).lines()
     last = lines[-1]
     assert last.startswith("- **Verdict: "), lines
     return last.removeprefix("- **Verdict: ").split("** (")[0], lines

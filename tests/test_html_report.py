@@ -1,0 +1,74 @@
+"""`practice report --html`: one self-contained page, rendered in a real headless browser
+(Debian's chromium through chromedriver; `.ci/run` installs them)."""
+
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+import pytest
+from matplotlib import image as mpimg
+from test_report import maze
+
+from practicecli import browser, html_report, report, store
+
+
+@pytest.fixture
+def claim1_store(tmp_path):
+    """Claim 1 supported on hand-made paper-profile rows (as in test_report): one-step's
+    seeds reach the optimum after 30-34 episodes, base's after 100-104."""
+    s = store.Store(tmp_path / "r")
+    s.ensure_writable()
+    maze(s, "maze8", "one-step", [30, 31, 32, 33, 34])
+    maze(s, "maze8", "base", [100, 101, 102, 103, 104])
+    return s
+
+
+def test_the_page_says_what_the_markdown_says(claim1_store):
+    reading = report.readings.get("careful")
+    page = html_report.render(claim1_store, reading=reading, machine={"cpu": "test"})
+    claims = report.assess(claim1_store, reading=reading)
+    assert claims[0].category == "supported"
+    summary = page[page.index('<table id="verdicts">') : page.index("</table>")]
+    assert summary.count("<tr>") == 1 + 7  # header + one row per claim
+    assert '<span class="badge supported">supported</span>' in summary
+    for c in claims:  # every claim's verdict words, escaped, in its section
+        assert f'id="claim-{c.claim.number}"' in page
+        assert html_report.inline(c.verdict) in page
+    # the run inventory: one row, 5 seeds of each method, done
+    assert "0, 1, 2, 3, 4" in page and "5 done" in page
+    # self-contained: no URL to fetch, figures inline
+    assert not re.search(r'(src|href)="(https?:)?//', page)
+    assert page.count('src="data:image/png;base64,') >= 1  # fig5.5 drawn from the rows
+
+
+def test_inline_markdown_is_escaped_then_marked_up():
+    assert html_report.inline("a <b> & `x<y` **bold**") == (
+        "a &lt;b&gt; &amp; <code>x&lt;y</code> <strong>bold</strong>"
+    )
+
+
+@pytest.mark.slow
+def test_the_page_renders_in_a_headless_browser_with_the_verdicts_on_the_first_screen(
+    claim1_store, tmp_path
+):
+    page = tmp_path / "report.html"
+    store.write_text(page, html_report.render(claim1_store, reading=report.readings.get("careful")))
+    shot = browser.screenshot(page, 1280, 900, element="verdicts")
+    layout = shot.layout
+    assert layout["viewport"] == {"width": 1280, "height": 900}
+    box = layout["element"]
+    assert box is not None and box["top"] >= 0 and box["bottom"] <= 900  # first screen
+    assert layout["page_height"] > 900  # the claims follow below
+    assert layout["resources"] == []  # nothing fetched
+    assert layout["images"] >= 1 and layout["images_broken"] == 0
+    assert layout["images_without_alt"] == 0
+    assert layout["headings"][:2] == ["H1", "H2"] and layout["headings"].count("H1") == 1
+    pixels = mpimg.imread(io.BytesIO(shot.png), format="png")[..., :3]
+    assert pixels.shape[:2] == (900, 1280)
+    ink = (pixels.min(axis=2) < 0.9).mean()  # share of pixels darker than near-white
+    assert 0.02 < ink < 0.6, ink  # text and tables, not a blank or a black screen
+    # the green "supported" badge of claim 1 is drawn (#dafbe1 background)
+    green = np.all(np.abs(pixels - np.array([0xDA, 0xFB, 0xE1]) / 255) < 0.02, axis=2)
+    assert green.sum() > 200
