@@ -9,6 +9,7 @@ nav:
   - The thesis and our reading: methods.md
   - Readings: readings.md
   - Results: results.md
+  - Look and share (HTML report, TensorBoard): look.md
   - Reproduction guide: reproduce.md
   - Performance: performance.md
   - Reliability and resume: reliability.md

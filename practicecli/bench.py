@@ -330,7 +330,8 @@ def bench_update(
     from pathlib import Path
 
     from practicecli.config import resolve
-    from practicecli.engine import Engine, compile_wanted
+    from practicecli.engine import Engine
+    from practicecli.update import compile_wanted
 
     overrides = {"precision": precision, "dqn.replay_capacity": "10000", "compile": compile_}
     spec = resolve(env_id, "base", "paper", overrides)
@@ -444,7 +445,8 @@ def bench_throughput(
     from pathlib import Path
 
     from practicecli.config import ATARI_ENVS, resolve
-    from practicecli.engine import Engine, compile_wanted
+    from practicecli.engine import Engine
+    from practicecli.update import compile_wanted
 
     atari = env_id in ATARI_ENVS
     if compile_ == "auto":

@@ -21,11 +21,8 @@ from __future__ import annotations
 import contextlib
 import gc
 import io
-import logging
-import os
 import random
 import time
-from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,11 +31,12 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from practicecli import faults, interrupts, losses, store, tblog
+from practicecli import checkpoints, faults, interrupts, losses, store, tblog
 from practicecli.config import RunSpec, to_dict
+from practicecli.devices import torch_threads
 from practicecli.envs import registry
 from practicecli.envs.state import env_state, restore_env_state
-from practicecli.errors import Interrupted, RunFailure, UsageError, disk_error
+from practicecli.errors import Interrupted, RunFailure, disk_error
 from practicecli.methods import (
     Collect,
     Freeze,
@@ -55,25 +53,7 @@ from practicecli.networks import PracticeNetwork, QNetwork, set_frozen, transfer
 from practicecli.progress import NullReporter, Reporter
 from practicecli.replay import Batch, ReplayMemory
 from practicecli.schedules import epsilon as epsilon_at
-
-CHECKPOINT = "_checkpoint.pt"
-CHECKPOINT_PREV = "_checkpoint.prev.pt"
-# compile=auto compiles the DQN update of runs with at least this many RL env steps
-# (Atari quick and paper): about 30 s of compiling here, repaid in about 40,000 steps.
-COMPILE_AUTO_MIN_STEPS = 100_000
-
-
-def resolve_device(device: str) -> torch.device:
-    """auto -> cuda if a GPU is visible, else cpu; cuda without a GPU is a usage error."""
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if device == "cpu":
-        return torch.device("cpu")
-    if device == "cuda":
-        if not torch.cuda.is_available():
-            raise UsageError("--device cuda: no CUDA GPU is visible (valid here: auto, cpu)")
-        return torch.device("cuda")
-    raise UsageError(f"unknown device {device!r} (valid: auto, cpu, cuda)")
+from practicecli.update import DQNUpdate, Tensors, compile_wanted
 
 
 def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
@@ -165,6 +145,7 @@ class Engine:
         self.target_channels = 1 if spec.practice.target == "last_frame" else c
         self.num_actions = int(self.env.action_space.n)  # type: ignore[attr-defined]
         dev = self.device
+        self.tensors = Tensors(dev, self.channels_first, spec.precision)
         self.q_net = QNetwork(c, h, w, self.num_actions).to(dev)
         self.practice_net: PracticeNetwork | None = None
         if needs_practice_network(spec):
@@ -206,8 +187,7 @@ class Engine:
         self._obs: np.ndarray | None = None
         self._ep_return = 0.0
         self._ep_length = 0
-        self._update_fns: tuple[Any, Any] | None = None  # built at the first update
-        self._compiled = False  # whether _update_fns are torch.compile'd
+        self.update: DQNUpdate | None = None  # built at the first update
         self._env_seeded = False
         # torch threads and compile decision, fixed when the run starts (resumes keep them)
         self.arithmetic: dict[str, Any] | None = None
@@ -223,34 +203,8 @@ class Engine:
         }
         self._loss_n = {"rl": 0, "practice": 0}
 
-    def autocast(self) -> contextlib.AbstractContextManager[Any]:
-        if self.spec.precision == "bf16":
-            return torch.autocast(self.device.type, dtype=torch.bfloat16)
-        return contextlib.nullcontext()
-
     def _memory(self, capacity: int) -> ReplayMemory:
         return ReplayMemory.for_observations(capacity, self.obs_shape, self.channels_first)
-
-    def _to_device(self, a: np.ndarray) -> torch.Tensor:
-        t = torch.from_numpy(a)
-        if self.device.type == "cuda":
-            return t.pin_memory().to(self.device, non_blocking=True)
-        return t
-
-    def _nchw_u8(self, obs: np.ndarray) -> torch.Tensor:
-        """uint8 observations as (B, C, H, W) on the device (a view for the maze)."""
-        t = self._to_device(obs)
-        return t if self.channels_first else t.permute(0, 3, 1, 2)
-
-    def _to_input(self, obs: np.ndarray) -> torch.Tensor:
-        """uint8 observations -> the network's float input (see ``_pixels``)."""
-        return self._pixels(self._nchw_u8(obs))
-
-    def _pixels(self, u8: torch.Tensor) -> torch.Tensor:
-        """uint8 (B, C, H, W) -> float in [0, 1], bf16 under --precision bf16 (what
-        autocast would cast it to anyway: one pass over the batch instead of two)."""
-        dtype = torch.bfloat16 if self.spec.precision == "bf16" else torch.float32
-        return u8.to(dtype).div_(255.0)
 
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> RunResult:
@@ -315,7 +269,7 @@ class Engine:
     def close(self) -> None:
         """Free everything the run holds (networks, optimizers, memories, environments,
         compiled graphs), so that a process running many runs, one after another, does
-        not keep them: the engine's bound methods in ``_update_fns`` form a reference
+        not keep them: the update's bound methods (``update.fns``) form a reference
         cycle that only the cyclic collector frees, and dynamo's caches keep compiled
         graphs (and through them the networks) until reset. The engine is unusable after."""
         scalars = self.__dict__.get("scalars")
@@ -325,8 +279,9 @@ class Engine:
             if env is not None:
                 with contextlib.suppress(Exception):
                     env.close()
-        if self.__dict__.get("_compiled"):
-            torch.compiler.reset()
+        update = self.__dict__.get("update")
+        if update is not None:
+            update.close()
         self.__dict__.clear()
         gc.collect()
 
@@ -407,13 +362,13 @@ class Engine:
         """The practice loss of one minibatch, through the full or the sliced head."""
         net = self.practice_net
         assert net is not None
-        obs_u8 = self._nchw_u8(batch.obs)
-        next_u8 = self._nchw_u8(batch.next_obs)
+        obs_u8 = self.tensors.nchw_u8(batch.obs)
+        next_u8 = self.tensors.nchw_u8(batch.next_obs)
         x = obs_u8.float().div_(255.0)
         tc = self.target_channels
         delta = losses.state_difference(obs_u8[:, -tc:], next_u8[:, -tc:])
-        actions = self._to_device(batch.actions)
-        with self.autocast():
+        actions = self.tensors.to_device(batch.actions)
+        with self.tensors.autocast():
             if self.spec.practice.head == "taken":
                 pred = net.predict_taken(x, actions)
             else:
@@ -511,8 +466,8 @@ class Engine:
             obs, _ = env.reset(seed=seed)
             total, length, term = 0.0, 0, False
             while True:
-                with torch.inference_mode(), self.autocast():
-                    q = self.q_net(self._to_input(np.asarray(obs)[None]))
+                with torch.inference_mode(), self.tensors.autocast():
+                    q = self.q_net(self.tensors.to_input(np.asarray(obs)[None]))
                 obs, reward, term, trunc, info = env.step(int(q.argmax(dim=1).item()))
                 total += float(info.get("raw_reward", reward))
                 length += 1
@@ -541,43 +496,20 @@ class Engine:
         """ε-greedy: the random draw comes first, so the RNG stream is the same either way."""
         if self.act_rng.random() < eps:
             return int(self.act_rng.integers(self.num_actions))
-        with torch.inference_mode(), self.autocast():
-            q = self.q_net(self._to_input(np.asarray(obs)[None]))
+        with torch.inference_mode(), self.tensors.autocast():
+            q = self.q_net(self.tensors.to_input(np.asarray(obs)[None]))
         return int(q.argmax(dim=1).item())
 
     def dqn_update(self, batch: Batch) -> torch.Tensor:
-        """One DQN gradient step on a minibatch; returns the (detached) loss."""
-        args = (
-            self._nchw_u8(batch.obs),
-            self._nchw_u8(batch.next_obs),
-            self._to_device(batch.actions),
-            self._to_device(batch.rewards),
-            self._to_device(batch.terminated),
-        )
-        loss = self._update_call(0, *args)  # the TD loss
-        self.rl_opt.zero_grad(set_to_none=True)
-        loss.backward()
-        self._update_call(1)  # the RMSprop step
+        """One DQN gradient step on a minibatch (``update.DQNUpdate``); the loss."""
+        if self.update is None:  # compiled or eager, as the run started
+            self.update = DQNUpdate(
+                self.q_net, self.target_net, self.rl_opt, self.spec.dqn, self.tensors,
+                self.compile_wanted(), self.spec.compile, self.reporter.note,
+            )  # fmt: skip
+        loss = self.update(batch)
         self.counters.rl_updates += 1
-        return loss.detach()
-
-    def _td_loss(
-        self,
-        obs_u8: torch.Tensor,
-        next_u8: torch.Tensor,
-        actions: torch.Tensor,
-        rewards: torch.Tensor,
-        terminated: torch.Tensor,
-    ) -> torch.Tensor:
-        """Huber(Q(s, a), r + γ (1 - terminal) max_a' Q_target(s', a')) on uint8 pixels."""
-        d = self.spec.dqn
-        obs, next_obs = self._pixels(obs_u8), self._pixels(next_u8)
-        with torch.no_grad(), self.autocast():
-            next_q = self.target_net(next_obs).float()
-        y = losses.td_target(rewards, next_q, terminated, d.gamma)
-        with self.autocast():
-            q = self.q_net(obs).float().gather(1, actions[:, None]).squeeze(1)
-        return losses.huber(q, y, d.huber_delta)
+        return loss
 
     def compile_wanted(self) -> bool:
         """Whether the update is compiled: decided when the run starts and kept through
@@ -585,42 +517,6 @@ class Engine:
         if self.arithmetic is not None:
             return bool(self.arithmetic["compile"])
         return compile_wanted(self.spec)
-
-    def _make_update_fns(self) -> tuple[Any, Any]:
-        if not self.compile_wanted():
-            return self._td_loss, self.rl_opt.step
-        # Compiled once per run (recompiled when a freeze changes requires_grad or a
-        # resume replaces the optimizer's state): fuses the pixel scaling into the
-        # first convolution's input, the ReLUs and the loss, and RMSprop's updates.
-        # Dynamo's caches are keyed on the code, not the engine: clear the previous run's
-        # graphs, or a process that runs many runs would reach its recompile limit.
-        torch.compiler.reset()
-        # Dynamo warns once that it skips the optimizer's profiler annotation: noise.
-        logging.getLogger("torch._dynamo.variables.ctx_manager").setLevel(logging.ERROR)
-        self._compiled = True
-        return torch.compile(self._td_loss), torch.compile(self.rl_opt.step)
-
-    def _update_call(self, which: int, *args: Any) -> Any:
-        """Call the update's loss (0) or step (1), building both at the first update.
-        Where torch.compile cannot build them (no C++ compiler, a platform inductor does
-        not support), ``compile=on`` fails the run and ``auto`` goes on eagerly.
-        Compilation fails before the graph runs, so nothing is applied twice."""
-        if self._update_fns is None:
-            self._update_fns = self._make_update_fns()
-        if not self._compiled:
-            return self._update_fns[which](*args)
-        try:
-            return self._update_fns[which](*args)
-        except torch._dynamo.exc.TorchDynamoException as exc:
-            # BackendCompilerFailed reads "backend='inductor' raised:", then the cause
-            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-            cause = next((ln for ln in lines if not ln.endswith("raised:")), "")
-            reason = f"{type(exc).__name__}: {cause}"
-            if self.spec.compile == "on":
-                raise RunFailure(f"compile=on: torch.compile failed ({reason})") from None
-            self.reporter.note(f"torch.compile failed ({reason}); the DQN update runs eagerly")
-            self._update_fns, self._compiled = (self._td_loss, self.rl_opt.step), False
-            return self._update_fns[which](*args)
 
     # -- episodes and logs ----------------------------------------------------------
     def _reset_env(self) -> np.ndarray:
@@ -762,7 +658,7 @@ class Engine:
             "frozen_networks": self.frozen_networks,
             "arithmetic": self.arithmetic,
             "loss_acc": {k: (float(v.item()), self._loss_n[k]) for k, v in self._loss_sum.items()},
-            "replay": _tensors(self.replay.state_dict()),
+            "replay": checkpoints.as_tensors(self.replay.state_dict()),
             "rng": {
                 "act": self.act_rng.bit_generator.state,
                 "replay": self.replay_rng.bit_generator.state,
@@ -786,7 +682,7 @@ class Engine:
             state["practice_net"] = self.practice_net.state_dict()
             state["practice_opt"] = self.practice_opt.state_dict()
         if self.practice_memory is not None and self._needs_practice_later():
-            state["practice_memory"] = _tensors(self.practice_memory.state_dict())
+            state["practice_memory"] = checkpoints.as_tensors(self.practice_memory.state_dict())
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -853,34 +749,16 @@ class Engine:
                 )
 
     def _checkpoint(self) -> None:
-        """Write the checkpoint atomically with a checksum; keep the previous one.
-
-        Order: the current checkpoint becomes the previous one; the new one is
-        streamed to a temporary file (memories as tensor views, never copied in
-        memory, so an Atari checkpoint of a 7 GB replay needs no second 7 GB),
-        fsynced, its sha256 written, and only then renamed into place. A kill at any
-        moment leaves at least one complete, verifiable checkpoint.
-        """
+        """Write the checkpoint (``checkpoints.write``: atomic, checksummed, the previous
+        one kept), then the rows and the manifest."""
         if self._position() == self._ckpt_position:
             return  # nothing new since the last one (a signal right after a phase end)
         self._check_finite()
-        t0 = time.monotonic()
         self.counters.wall_s = self._wall()
-        path = self.run_dir / CHECKPOINT
-        digest = self.run_dir / f"{CHECKPOINT}.sha256"
-        if path.exists():  # keep the previous checkpoint until the new one is complete
-            os.replace(path, self.run_dir / CHECKPOINT_PREV)
-            if digest.exists():
-                os.replace(digest, self.run_dir / f"{CHECKPOINT_PREV}.sha256")
         self._checkpoints_written += 1
-        with store.atomic_path(path) as tmp:
-            with open(tmp, "wb") as fh:
-                torch.save(self.state_dict(), faults.checkpoint_file(fh, self._checkpoints_written))
-            store.write_text(digest, store.file_checksum(tmp) + "\n")
-        self.last_checkpoint = {
-            "bytes": path.stat().st_size,
-            "seconds": round(time.monotonic() - t0, 3),
-        }
+        self.last_checkpoint = checkpoints.write(
+            self.run_dir, self.state_dict(), self._checkpoints_written
+        )
         self._write_rows()
         self._write_manifest("running")
         self._last_ckpt = time.monotonic()
@@ -902,31 +780,11 @@ class Engine:
         if force or time.monotonic() - self._last_ckpt >= self.spec.checkpoint_interval_s:
             self._checkpoint()
 
-    def _load_checkpoint_file(self, path: Path) -> dict[str, Any] | None:
-        """A verified checkpoint, or None with a note saying why it was not used."""
-        if not path.exists():
-            return None
-        digest_file = path.with_name(path.name + ".sha256")
-        why = None
-        if not digest_file.exists():
-            why = "it has no checksum file"
-        elif digest_file.read_text().strip() != store.file_checksum(path):
-            why = "its checksum does not match (corrupt or truncated)"
-        if why is None:
-            try:  # memory-mapped: the memories are copied into place, not loaded twice
-                state: dict[str, Any] = torch.load(path, weights_only=False, mmap=True)
-            except Exception as exc:  # unreadable despite the checksum
-                why = f"it cannot be read ({type(exc).__name__})"
-            else:
-                if state.get("config_hash") == self.spec.config_hash:
-                    return state
-                why = "it belongs to another configuration"
-        self.reporter.note(f"warning: {path} not used: {why}")
-        return None
-
     def _maybe_resume(self) -> None:
-        for name in (CHECKPOINT, CHECKPOINT_PREV):
-            state = self._load_checkpoint_file(self.run_dir / name)
+        for name in checkpoints.NAMES:
+            state, why = checkpoints.load(self.run_dir / name, self.spec.config_hash)
+            if why is not None:
+                self.reporter.note(f"warning: {self.run_dir / name} not used: {why}")
             if state is not None:
                 self.load_state_dict(state)
                 self._ckpt_position = self._position()
@@ -941,34 +799,7 @@ class Engine:
             self.scalars.flush()
         self._write_rows()
         self._write_manifest("done")
-        for name in (
-            CHECKPOINT,
-            CHECKPOINT_PREV,
-            f"{CHECKPOINT}.sha256",
-            f"{CHECKPOINT_PREV}.sha256",
-        ):
-            with contextlib.suppress(FileNotFoundError):
-                (self.run_dir / name).unlink()
-
-
-def _tensors(obj: Any) -> Any:
-    """NumPy arrays -> torch tensors sharing their memory, so torch.save streams them."""
-    if isinstance(obj, np.ndarray):
-        return torch.from_numpy(np.ascontiguousarray(obj))
-    if isinstance(obj, dict):
-        return {k: _tensors(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_tensors(v) for v in obj]
-    return obj
-
-
-def compile_wanted(spec: RunSpec) -> bool:
-    """``compile``: on, off, or auto (on for at least COMPILE_AUTO_MIN_STEPS RL steps)."""
-    if spec.compile != "auto":
-        return spec.compile == "on"
-    schedule = build_schedule(spec)
-    steps = sum(p.amount for p in schedule if isinstance(p, Train) and p.unit == "env_steps")
-    return steps >= COMPILE_AUTO_MIN_STEPS
+        checkpoints.remove(self.run_dir)
 
 
 def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:
@@ -1038,16 +869,3 @@ def run_one(
             engine.close()
     finally:
         lock.release()
-
-
-@contextlib.contextmanager
-def torch_threads(n: int | None) -> Iterator[None]:
-    if n is None:
-        yield
-        return
-    old = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(old)

@@ -1,4 +1,5 @@
-"""The one domain exception family; ``cli.py`` turns it into a message and an exit code."""
+"""The one domain exception family; ``cli.common.handle`` turns it into a message and an
+exit code."""
 
 from __future__ import annotations
 

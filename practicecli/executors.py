@@ -132,7 +132,8 @@ def _run_in_worker(
 ) -> Any:  # fmt: skip
     import torch
 
-    from practicecli.engine import resolve_device, run_one
+    from practicecli.devices import resolve_device
+    from practicecli.engine import run_one
     from practicecli.store import Store
 
     torch.set_num_threads(threads)
@@ -238,7 +239,8 @@ def _execute_inline(
     """One run after another in this process, with ``options.threads`` torch threads
     (every core if unset); a signal stops the run in progress at a checkpoint and no
     further run starts."""
-    from practicecli.engine import resolve_device, run_one, torch_threads
+    from practicecli.devices import resolve_device, torch_threads
+    from practicecli.engine import run_one
     from practicecli.store import Store
 
     dev = resolve_device(device.split(":")[0] if device.startswith("cuda") else device)

@@ -46,6 +46,9 @@ EPISODES = "episodes.parquet"
 STEPS = "_steps.parquet"
 MANIFEST = "_manifest.json"
 SNAPSHOTS = "_snapshots"
+CHECKPOINT = "_checkpoint.pt"  # and its ".sha256" (practicecli.checkpoints)
+CHECKPOINT_PREV = "_checkpoint.prev.pt"
+LOCK = "_lock"
 
 EPISODE_SCHEMA = pa.schema(
     [
@@ -193,7 +196,7 @@ class Store:
                 except (KeyError, TypeError, ValueError):
                     where = f"phase {c.get('phase', '?')}"
                 ckpt = m.get("last_checkpoint") or {}
-                if ckpt and (d / "_checkpoint.pt").exists():
+                if ckpt and (d / CHECKPOINT).exists():
                     row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
             status = None if m is None else m.get("status")
             if holder is not None:
@@ -254,7 +257,7 @@ class RunLock:
     """
 
     def __init__(self, run_dir: Path) -> None:
-        self.path = run_dir / "_lock"
+        self.path = run_dir / LOCK
         self._fh: Any = None
 
     def acquire(self, wait: bool = False) -> bool:

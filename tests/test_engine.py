@@ -159,10 +159,10 @@ def test_bf16_practice_loss_is_close_to_fp32():
     l32 = e32.practice_loss(batch).item()
     l16 = e16.practice_loss(batch).item()
     assert l16 == pytest.approx(l32, rel=5e-2)
-    q32 = e32.q_net(e32._to_input(batch.obs))
+    q32 = e32.q_net(e32.tensors.to_input(batch.obs))
     e16.q_net.load_state_dict(e32.q_net.state_dict())
-    with e16.autocast():
-        q16 = e16.q_net(e16._to_input(batch.obs)).float()
+    with e16.tensors.autocast():
+        q16 = e16.q_net(e16.tensors.to_input(batch.obs)).float()
     assert torch.allclose(q16, q32, atol=5e-2, rtol=5e-2)
 
 

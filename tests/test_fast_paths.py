@@ -112,7 +112,7 @@ def test_channels_last_gives_the_nchw_q_values_and_gradients():
     eng = _engine("breakout")
     bare = _bare_like(eng, channels_last=False)
     b = _batches(eng, 1)[0]
-    q_eng = eng.q_net(eng._to_input(b.obs))
+    q_eng = eng.q_net(eng.tensors.to_input(b.obs))
     q_bare = bare.online(bare._x(b.obs))
     assert torch.allclose(q_eng, q_bare, rtol=1e-5, atol=1e-6)
     q_eng.sum().backward()
@@ -126,7 +126,7 @@ def test_acting_in_inference_mode_picks_the_greedy_action_of_a_plain_forward():
     obs = _batches(eng, 1)[0].obs
     for o in obs[:10]:
         with torch.no_grad():
-            expected = int(eng.q_net(eng._to_input(o[None])).argmax(1))
+            expected = int(eng.q_net(eng.tensors.to_input(o[None])).argmax(1))
         assert eng.act(o, eps=0.0) == expected
     assert eng.q_net.torso.conv1.weight.grad is None  # acting left no gradient behind
 
@@ -137,9 +137,9 @@ def test_bf16_update_tracks_fp32_within_tolerance():
     e16.q_net.load_state_dict(e32.q_net.state_dict())
     e16.target_net.load_state_dict(e32.target_net.state_dict())
     b = _batches(e32, 1, seed=3)[0]
-    q32 = e32.q_net(e32._to_input(b.obs))
-    with e16.autocast():
-        q16 = e16.q_net(e16._to_input(b.obs)).float()
+    q32 = e32.q_net(e32.tensors.to_input(b.obs))
+    with e16.tensors.autocast():
+        q16 = e16.q_net(e16.tensors.to_input(b.obs)).float()
     assert torch.allclose(q16, q32, rtol=5e-2, atol=5e-3)
     l32, l16 = float(e32.dqn_update(b)), float(e16.dqn_update(b))
     assert l16 == pytest.approx(l32, rel=5e-2)
@@ -202,7 +202,7 @@ def _no_cxx_compiler_checks() -> None:
     b = _batches(eager, 1)[0]
     assert float(auto.dqn_update(b)) == pytest.approx(float(eager.dqn_update(b)), rel=1e-6)
     assert len(notes) == 1 and "No working C++ compiler" in notes[0]
-    assert auto._update_fns == (auto._td_loss, auto.rl_opt.step)  # eager from now on
+    assert auto.update is not None and auto.update.fns == auto.update.eager()  # eager from now on
     for p_auto, p_eager in zip(auto.q_net.parameters(), eager.q_net.parameters(), strict=True):
         assert torch.equal(p_auto, p_eager)  # the same eager step, applied once
     on = _engine("maze8", compile="on")

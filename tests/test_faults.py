@@ -13,7 +13,8 @@ import torch
 
 from practicecli import faults, store
 from practicecli.config import resolve
-from practicecli.engine import CHECKPOINT, CHECKPOINT_PREV, run_one
+from practicecli.engine import run_one
+from practicecli.store import CHECKPOINT, CHECKPOINT_PREV
 from practicecli.store import RunLock, Store
 
 CPU = torch.device("cpu")

@@ -1,0 +1,20 @@
+"""The `practice` command line: a thin layer over experiments, executors, figures,
+analysis and report. Each command only parses, calls and renders; ``common`` holds what
+they share (the app, the consoles, the option types, and ``handle``, the one place a
+PracticeError becomes one line on stderr and its exit code: 2 usage, 1 runtime).
+
+- ``run``: list, show, run, status
+- ``results``: readings, oracle, plot, compare, aggregate, report, export, import
+- ``bench``: bench replay, practice, throughput, update, memory
+"""
+
+from practicecli.cli.common import app, main
+
+# Each module adds its commands, in this order in `practice --help`.
+# isort: off
+from practicecli.cli import run  # noqa: F401
+from practicecli.cli import results  # noqa: F401
+from practicecli.cli import bench  # noqa: F401
+# isort: on
+
+__all__ = ["app", "main"]

@@ -1,0 +1,187 @@
+"""`practice bench ...`: benchmarks that print figures (a rich table or --json); the
+measuring is in practicecli.bench and practicecli.bench_memory."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from practicecli import costs
+from practicecli.cli.common import (
+    CompileOpt,
+    DeviceOpt,
+    PrecisionOpt,
+    app,
+    check_compile,
+    check_counts,
+    check_env,
+    check_precision,
+    err,
+    handle,
+    out,
+)
+from practicecli.errors import UsageError
+
+bench_app = typer.Typer(
+    help="Benchmarks that print figures (rich table or --json).", no_args_is_help=True
+)
+
+
+app.add_typer(bench_app, name="bench")
+
+
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
+
+
+SaveRatesOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--save-rates",
+        help="Also record the measured rate (with this machine and date) in a rates file; "
+        "point PRACTICE_RATES at it for the cost estimates.",
+    ),
+]
+
+
+def _print_bench(rows: list[dict[str, Any]], as_json: bool, title: str) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(rows[0] if len(rows) == 1 else rows) + "\n")
+        return
+    for row in rows:
+        table = Table(title=title)
+        table.add_column("figure")
+        table.add_column("value")
+        for k, v in row.items():
+            if isinstance(v, dict):
+                v = ", ".join(f"{a}={b}" for a, b in v.items())
+            table.add_row(k, f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v))
+        out.print(table)
+
+
+@bench_app.command("replay")
+@handle
+def bench_replay(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    capacity: Annotated[int, typer.Option("--capacity", help="Transitions to fill.")] = 20_000,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fill a replay with real transitions (random actions): bytes per transition, rates."""
+    from practicecli import bench
+
+    check_env(env)
+    if capacity < 1:
+        raise UsageError(f"--capacity {capacity}: must be >= 1")
+    _print_bench([bench.bench_replay(env, capacity)], as_json, f"replay, {env}")
+
+
+@bench_app.command("practice")
+@handle
+def bench_practice(
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Environments (default: all five).")
+    ] = None,
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
+    steps: Annotated[int, typer.Option("--steps", help="Timed updates per round.")] = 5,
+    rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
+    as_json: JsonOpt = False,
+    save_rates: SaveRatesOpt = None,
+) -> None:
+    """Practice updates per second: plain (full head, default Adam), full head + fused
+    Adam, and the taken-action slice + fused Adam; the slice's loss/gradient difference."""
+    from practicecli import bench
+    from practicecli.config import ENVS
+    from practicecli.devices import resolve_device
+
+    envs = env or list(ENVS)
+    for e in envs:
+        check_env(e)
+    check_precision(precision)
+    check_counts(("--steps", steps), ("--rounds", rounds))
+    rows = bench.bench_practice(envs, resolve_device(device), precision, steps, rounds)
+    _print_bench(rows, as_json, "practice update")
+    if save_rates is not None:
+        for r in rows:
+            costs.save_rate(save_rates, "seconds_per_practice_step", r["env"],
+                            1.0 / r["taken_updates_per_s"], r.get("machine", bench.machine()),
+                            f"practice bench practice --env {r['env']} ({precision})")  # fmt: skip
+        err.print(f"rates saved to {save_rates}", markup=False)
+
+
+@bench_app.command("throughput")
+@handle
+def bench_throughput(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    steps: Annotated[
+        int | None,
+        typer.Option("--steps", help="RL env steps (default: 20,000 Atari, 3,000 maze)."),
+    ] = None,
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
+    as_json: JsonOpt = False,
+    save_rates: SaveRatesOpt = None,
+) -> None:
+    """Env steps per second of real base-DQN training at the paper settings (Atari:
+    Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
+    from practicecli import bench
+    from practicecli.config import ATARI_ENVS, resolve
+    from practicecli.devices import resolve_device
+
+    check_env(env)
+    check_precision(precision)
+    check_compile(compile_)
+    if steps is None:
+        steps = 20_000 if env in ATARI_ENVS else 3_000
+    starts = resolve(env, "base", "paper").dqn.learning_starts
+    if steps <= starts:
+        raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")
+    row = bench.bench_throughput(env, steps, resolve_device(device), precision, compile_)
+    _print_bench([row], as_json, f"training throughput, {env}")
+    if save_rates is not None:
+        source = f"practice bench throughput --env {env} --steps {steps} ({precision})"
+        rate = 1.0 / row["sps_after_learning_starts"]
+        costs.save_rate(save_rates, "seconds_per_env_step", env, rate, row["machine"], source)
+        err.print(f"rates saved to {save_rates}", markup=False)
+
+
+@bench_app.command("update")
+@handle
+def bench_update(
+    env: Annotated[str, typer.Option("--env", help="An environment id.")] = "breakout",
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
+    updates: Annotated[int, typer.Option("--updates", help="Timed updates per round.")] = 30,
+    rounds: Annotated[int, typer.Option("--rounds", help="Alternating rounds.")] = 3,
+    as_json: JsonOpt = False,
+) -> None:
+    """DQN updates per second: the engine's update beside a bare PyTorch loop."""
+    from practicecli import bench
+    from practicecli.devices import resolve_device
+
+    check_env(env)
+    check_precision(precision)
+    check_compile(compile_)
+    check_counts(("--updates", updates), ("--rounds", rounds))
+    row = bench.bench_update(env, resolve_device(device), precision, compile_, updates, rounds)
+    _print_bench([row], as_json, f"DQN update, {env}")
+
+
+@bench_app.command("memory")
+@handle
+def bench_memory(
+    seeds: Annotated[int, typer.Option("--seeds", help="Seeds of the whole plan.")] = 2,
+    as_json: JsonOpt = False,
+) -> None:
+    """Peak resident memory of the largest single smoke run and of `practice run all
+    --seeds N --profile smoke` in one process (memory must not grow across runs)."""
+    from practicecli.bench_memory import bench_memory as measure
+
+    check_counts(("--seeds", seeds))
+    _print_bench([measure(seeds)], as_json, "peak resident memory")

@@ -1,0 +1,238 @@
+"""What every `practice` command shares: the Typer app, the consoles, the option types,
+the input checks, and the one place (``handle``) where a PracticeError becomes one line on
+stderr and its exit code (2 usage, 1 runtime)."""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+
+from practicecli import progress, readings, store
+from practicecli.config import (
+    COMPILE_MODES,
+    PRECISIONS,
+    PROFILES,
+)
+from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
+
+app = typer.Typer(
+    name="practice",
+    help="Reproduce the figures and claims of the 'Practice' DQN thesis (Kancharla, 2019).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # docstrings reflow: a single line break is a space
+)
+
+
+class _Console(Console):
+    def on_broken_pipe(self) -> None:
+        """`practice show fig5.5 | head`: the reader closed the pipe, having what it
+        wanted; not a run-time failure (rich's default exits 1)."""
+        import os
+
+        self.quiet = True
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        raise SystemExit(0)
+
+
+out = _Console()
+
+
+err = Console(stderr=True)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from practicecli import __version__
+
+        out.print(f"practicecli {__version__}", markup=False, highlight=False)
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
+) -> None:
+    """Reproduce the figures and claims of the 'Practice' DQN thesis (Kancharla, 2019)."""
+
+
+def _plain_metavar(self: Any, ctx: Any) -> str | None:
+    """Help screens: no type after a flag, and TEXT / N / PATH placeholders instead of
+    Python's type names (`<bool>`, `<list[str]>`) that Typer >= 0.26 prints."""
+    if getattr(self, "metavar", None) is not None:
+        return str(self.metavar)
+    if getattr(self, "is_flag", False):
+        return None
+    shown = str(self.display_type(ctx)).strip("<>")
+    many = shown.startswith("list[") or getattr(self, "nargs", 1) != 1
+    shown = shown.removeprefix("list[").removesuffix("]")
+    word = {"int": "N", "float": "X", "path": "PATH", "bool": "", "str": "TEXT"}.get(shown, "TEXT")
+    return f"{word}..." if many else word
+
+
+try:  # a cosmetic hook into Typer's help rendering; without it help still works
+    from typer.core import TyperArgument, TyperOption
+
+    TyperOption.display_type_rich = _plain_metavar  # type: ignore[method-assign]
+    TyperArgument.display_type_rich = _plain_metavar  # type: ignore[method-assign]
+except (ImportError, AttributeError):  # pragma: no cover
+    pass
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def handle(func: F) -> F:
+    """Turn a PracticeError into one line on stderr and its exit code."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except BrokenPipeError:  # `practice show fig5.5 | head`: the reader is done
+            raise
+        except PracticeError as exc:
+            prefix = "" if isinstance(exc, Interrupted) else "error: "
+            err.print(f"{prefix}{exc}", markup=False, highlight=False, soft_wrap=True)
+            raise typer.Exit(exc.exit_code) from None
+        except OSError as exc:  # a write outside any run (figures, tables, the store)
+            err.print(f"error: {disk_error(exc, Path('.'))}", markup=False, soft_wrap=True)
+            raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            err.print("interrupted; rerun the same command to continue", markup=False)
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+ResultsDir = Annotated[Path, typer.Option("--results-dir", help="Results store.")]
+
+
+Profile = Annotated[str, typer.Option("--profile", help=f"One of {', '.join(PROFILES)}.")]
+
+
+DeviceOpt = Annotated[str, typer.Option("--device", help="auto, cpu or cuda.")]
+
+
+PrecisionOpt = Annotated[str, typer.Option("--precision", help="fp32 or bf16.")]
+
+
+CompileOpt = Annotated[
+    str,
+    typer.Option(
+        "--compile", help="torch.compile the DQN update: auto (runs of 100,000+ RL steps), on, off."
+    ),
+]
+
+
+ReadingOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--reading",
+        help="How the thesis's open settings are read: a name from `practice readings` "
+        "or a .toml file (default: the project's default reading).",
+    ),
+]
+
+
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override a spec field, KEY=VALUE (repeatable); see `show`."),
+]
+
+
+def check_profile(profile: str) -> str:
+    if profile not in PROFILES:
+        raise UsageError(f"--profile {profile}: unknown profile (valid: {', '.join(PROFILES)})")
+    return profile
+
+
+def parse_seeds(text: str) -> list[int]:
+    return list(range(positive_int("--seeds", text, "a positive whole number N (seeds 0..N-1)")))
+
+
+def fmt_duration(seconds: float | None) -> str:
+    return progress.fmt_duration(seconds)
+
+
+def reading_of(name: str | None) -> readings.Reading:
+    return readings.get(name)
+
+
+def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
+    """A GitHub markdown table."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + " --- |" * len(headers)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def existing_store(path: Path, flag: str) -> store.Store:
+    if not (path / "runs").is_dir():
+        raise UsageError(f"{flag} {path}: not a results store (no runs/ directory)")
+    return store.Store(path)
+
+
+def check_env(env: str) -> None:
+    from practicecli.config import ENVS
+
+    if env not in ENVS:
+        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+
+
+def check_counts(*options: tuple[str, int]) -> None:
+    for name, value in options:
+        if value < 1:
+            raise UsageError(f"{name} {value}: must be >= 1")
+
+
+def check_precision(precision: str) -> None:
+    if precision not in PRECISIONS:
+        raise UsageError(f"--precision {precision}: unknown (valid: {', '.join(PRECISIONS)})")
+
+
+def check_compile(mode: str) -> None:
+    if mode not in COMPILE_MODES:
+        raise UsageError(f"--compile {mode}: unknown (valid: {', '.join(COMPILE_MODES)})")
+
+
+try:  # Typer >= 0.26 vendors click; older versions depend on it.
+    from typer._click.exceptions import UsageError as ClickUsageError
+except ImportError:  # pragma: no cover
+    from click.exceptions import UsageError as ClickUsageError  # type: ignore[no-redef,assignment]
+
+
+def main() -> None:
+    """Console entry point: Typer's own usage errors also become one line, exit 2."""
+    try:
+        rc = app(standalone_mode=False, prog_name="practice")
+    except ClickUsageError as exc:
+        message = exc.format_message()
+        if type(exc).__name__ == "NoArgsIsHelpError":  # `practice` alone: show the help
+            out.print(message or (exc.ctx.get_help() if exc.ctx else ""), markup=False)
+            sys.exit(0)
+        hint = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx else ""
+        err.print(f"error: {message}{hint}", markup=False, soft_wrap=True)
+        sys.exit(2)
+    except BrokenPipeError:  # `practice show fig5.5 | head`: the reader has what it wanted
+        import os
+
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(0)
+    except typer.Abort:
+        err.print("interrupted; rerun the same command to continue", markup=False)
+        sys.exit(130)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    sys.exit(rc if isinstance(rc, int) else 0)

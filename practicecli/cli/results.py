@@ -1,0 +1,506 @@
+"""`practice readings`, `oracle`, `plot`, `compare`, `aggregate`, `report`, `export` and
+`import`: what the store's runs say. Each command parses, calls and renders."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.table import Table
+
+from practicecli import analysis, experiments, figures, readings, store
+from practicecli.cli.common import (
+    Profile,
+    ReadingOpt,
+    ResultsDir,
+    SetOpt,
+    app,
+    check_counts,
+    check_profile,
+    err,
+    existing_store,
+    handle,
+    markdown_table,
+    out,
+    reading_of,
+)
+from practicecli.config import (
+    METHODS,
+    parse_overrides,
+)
+from practicecli.errors import PracticeError, UsageError
+
+
+@app.command("readings")
+@handle
+def list_readings(
+    results_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--results-dir",
+            help="Also print the study's evidence tables for the runs in this store "
+            "(e.g. evidence/readings).",
+        ),
+    ] = None,
+    profile: Annotated[str, typer.Option("--profile", help="The study's profile.")] = "quick",
+) -> None:
+    """Every named reading of the thesis's open settings: its overrides, why it is
+    plausible, and the passage it rests on (docs/readings.md has the evidence)."""
+    if results_dir is not None:
+        from practicecli import evidence
+
+        check_profile(profile)
+        sys.stdout.write(
+            evidence.tables(existing_store(results_dir, "--results-dir"), "maze8", profile)
+        )
+        return
+    for r in readings.READINGS.values():
+        default = " (default)" if r.name == readings.DEFAULT_READING else ""
+        out.print(f"{r.name}{default}", markup=False, highlight=False, style="bold")
+        out.print(f"  overrides: {r.describe_overrides()}", markup=False, highlight=False)
+        out.print(f"  applies to: {', '.join(r.envs)}", markup=False, highlight=False)
+        out.print(f"  why: {r.why}", markup=False, highlight=False)
+        out.print(f"  passage: {r.passage}", markup=False, highlight=False)
+        out.print("")
+
+
+@app.command("oracle")
+@handle
+def oracle_cmd(
+    target: Annotated[
+        str, typer.Argument(metavar="TARGET", help="A maze figure id, e.g. fig5.5 or fig5.10.")
+    ],
+    profile: Profile = "paper",
+    reading: ReadingOpt = None,
+    fmt: Annotated[str, typer.Option("--format", help="table or json.")] = "table",
+    replicates: Annotated[
+        int, typer.Option("--replicates", help="Monte Carlo runs per episode.")
+    ] = 1_000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the simulation.")] = 0,
+) -> None:
+    """The optimal (shortest-path) policy acting ε-greedily under the reading's schedule
+    and episode cap: its expected training return per episode, and the first episode at
+    which its 10-episode mean reaches the threshold (the earliest any method can)."""
+    from practicecli import oracle
+    from practicecli.config import MAZE_ENVS, resolve
+
+    if fmt not in ("table", "json"):
+        raise UsageError(f"--format {fmt}: unknown (valid: table, json)")
+    check_counts(("--replicates", replicates))
+    fig = experiments.get_figure(target)
+    envs = [p.env for p in fig.panels if p.env in MAZE_ENVS]
+    if not envs:
+        mazes = [
+            f.id
+            for f in experiments.FIGURES.values()
+            if f.kind == "reward" and any(p.env in MAZE_ENVS for p in f.panels)
+        ]
+        raise UsageError(f"{target}: not a maze figure (valid: {', '.join(mazes)})")
+    r = reading_of(reading)
+    curves = {}
+    for env in dict.fromkeys(envs):
+        spec = resolve(env, "base", check_profile(profile), None, r)
+        curves[env] = oracle.oracle_for(spec, experiments.THRESHOLDS[env], replicates, seed)
+    if fmt == "json":
+        sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
+        return
+    table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
+    for col in ("env", "shortest path", "best return", "cap", "first episode at threshold"):
+        table.add_column(col)
+    marks = [1, 10, 50, 100, 300]
+    for m in marks:
+        table.add_column(f"E[return] ep {m}")
+    for env, c in curves.items():
+        first = "never" if c.first_threshold_episode is None else str(c.first_threshold_episode)
+        cells = [
+            f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-" for m in marks
+        ]
+        table.add_row(env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, *cells)
+    out.print(table)
+    out.print(
+        f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
+        markup=False,
+    )
+
+
+@app.command()
+@handle
+def plot(
+    targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
+    results_dir: ResultsDir = Path("results"),
+    figures_dir: Annotated[Path, typer.Option("--figures-dir", help="Where to write.")] = Path(
+        "figures"
+    ),
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
+    reading: ReadingOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Draw figures and tables from the runs in the store (PNG and PDF), under one
+    reading (files of a reading other than the default are named fig-READING)."""
+    if profile is not None:
+        check_profile(profile)
+    overrides = parse_overrides(set_ or [])
+    figs = experiments.expand_targets(targets)
+    results = store.Store(results_dir)
+    results.check_schema()
+    failed = []
+    for fig in figs:
+        try:
+            drawn = figures.draw(
+                fig, results, figures_dir, profile, overrides, reading=reading_of(reading)
+            )
+        except PracticeError as exc:
+            failed.append(fig.id)
+            err.print(f"error: {exc}", markup=False, soft_wrap=True)
+            continue
+        files = ", ".join(str(p) for p in drawn.files)
+        prof = f" (profile {drawn.profile})" if drawn.profile else ""
+        out.print(f"{fig.id}{prof}: {files}", markup=False)
+    if failed:
+        if len(figs) > 1:
+            err.print(
+                f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}",
+                markup=False,
+            )
+        raise typer.Exit(1)
+
+
+def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]:
+    rows = []
+    for m in metrics:
+        t = m.time_to_threshold
+        rows.append(
+            {
+                "env": m.env,
+                "method": m.method,
+                "reading": m.reading,
+                "seeds": m.seeds,
+                f"to_threshold_median_{m.time_unit.replace(' ', '_')}": _num(t.median),
+                "to_threshold_ci_low": _num(t.low),
+                "to_threshold_ci_high": _num(t.high),
+                "reached_fraction": t.reached,
+                "final_mean": m.final_mean,
+                "final_ci_low": m.final_low,
+                "final_ci_high": m.final_high,
+                "auc_mean_return": m.auc,
+                "iqm_final": m.iqm_final,
+                "p_improvement_vs_first": m.poi,
+                "p_improvement_ci_low": m.poi_low,
+                "p_improvement_ci_high": m.poi_high,
+                "env_interactions": m.env_interactions,
+                "env_steps": m.env_steps,
+                **(
+                    {
+                        "eval_to_threshold_median": _num(m.eval_time_to_threshold.median),
+                        "eval_to_threshold_ci_low": _num(m.eval_time_to_threshold.low),
+                        "eval_to_threshold_ci_high": _num(m.eval_time_to_threshold.high),
+                        "eval_reached_fraction": m.eval_time_to_threshold.reached,
+                    }
+                    if m.eval_time_to_threshold is not None
+                    else {}
+                ),
+            }
+        )
+    return rows
+
+
+def _num(v: float) -> float | str:
+    return "inf" if v == float("inf") else v
+
+
+def _fmt_time(t: Any) -> str:
+    def f(v: float) -> str:
+        return "not reached" if v == float("inf") else f"{v:.0f}"
+
+    return f"{f(t.median)} [{f(t.low)}, {f(t.high)}] ({t.reached:.0%} reached)"
+
+
+def _find_compare_runs(
+    results: store.Store,
+    methods: list[str],
+    env: str | None,
+    profile: str | None,
+    overrides: dict[str, str],
+    reading_list: list[readings.Reading],
+) -> dict[str, list[list[analysis.MethodRuns]]]:
+    """Finished runs per environment: one group of the named methods per reading."""
+    from practicecli.config import ENVS
+
+    envs = [env] if env else list(ENVS)
+    found: dict[str, list[list[analysis.MethodRuns]]] = {}
+    missing = []
+    for e in envs:
+        fig = experiments.Figure(
+            "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
+        )
+        groups = []
+        for r in reading_list:
+            fr = analysis.load_figure_runs(results, fig, profile, overrides, reading=r)
+            if fr.runs and not fr.missing:
+                groups.append([fr.runs[(e, m)] for m in methods])
+            elif env:
+                missing += [f"{a}/{b} ({r.name})" for a, b in fr.missing]
+        if len(groups) == len(reading_list):
+            found[e] = groups
+    if not found:
+        which = (
+            ", ".join(missing) if missing else ", ".join(f"{e}/{m}" for e in envs for m in methods)
+        )
+        have = sorted(
+            {(m.get("env"), m.get("profile")) for m in results.manifests()} - {(None, None)}
+        )
+        held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
+        names = " ".join(f"--reading {r.name}" for r in reading_list)
+        raise PracticeError(
+            f"no finished runs for {which} in {results.root} ({names}){held}; make them "
+            f"with `practice run fig5.10 --seeds 5 --profile quick` (or fig5.5 for maze8 "
+            "base/one-step)"
+        )
+    return found
+
+
+@app.command()
+@handle
+def compare(
+    methods: Annotated[
+        list[str], typer.Argument(metavar="METHOD", help=f"Methods: {', '.join(METHODS)}.")
+    ],
+    env: Annotated[
+        str | None, typer.Option("--env", help="An environment (default: every one with runs).")
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
+    fmt: Annotated[str, typer.Option("--format", help="table, json, csv or markdown.")] = "table",
+    reading: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--reading",
+            help="A reading (repeatable: readings side by side, rows per method and reading).",
+        ),
+    ] = None,
+    set_: SetOpt = None,
+) -> None:
+    """Compare methods per environment: time to threshold, final return, AUC, IQM, P(>first).
+
+    With several --reading, each reading's runs form their own group (never averaged
+    together); P(> first) is against the first method under the same reading."""
+    for m in methods:
+        if m not in METHODS:
+            raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
+    if fmt not in ("table", "json", "csv", "markdown"):
+        raise UsageError(f"--format {fmt}: unknown (valid: table, json, csv, markdown)")
+    from practicecli.config import ENVS
+
+    if env is not None and env not in ENVS:
+        raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")
+    if profile is not None:
+        check_profile(profile)
+    reading_list = [reading_of(r) for r in dict.fromkeys(reading or [None])]  # type: ignore[list-item]
+    results = store.Store(results_dir)
+    found = _find_compare_runs(
+        results, methods, env, profile, parse_overrides(set_ or []), reading_list
+    )
+    metrics_by_env = {
+        e: [
+            m
+            for runs in groups
+            for m in analysis.compare_methods(runs, threshold=experiments.THRESHOLDS[e])
+        ]
+        for e, groups in found.items()
+    }
+    all_rows = [row for ms in metrics_by_env.values() for row in _metrics_rows(ms)]
+    if fmt == "json":
+        out.print_json(json.dumps(all_rows))
+        return
+    if fmt == "csv":
+        import pandas as pd
+
+        sys.stdout.write(pd.DataFrame(all_rows).to_csv(index=False))
+        return
+    for e, groups in found.items():
+        metrics = metrics_by_env[e]
+        prof = groups[0][0].spec.profile
+        thr = experiments.THRESHOLDS[e]
+        window = "10-episode" if e in ("maze8", "maze16") else "100-episode"
+        has_eval = any(m.eval_time_to_threshold is not None for m in metrics)
+        headers = [
+            "method",
+            "reading",
+            "seeds",
+            f"{metrics[0].time_unit} to {thr:g} (median [95% CI])",
+            *(["greedy eval to threshold"] if has_eval else []),
+            "final return [95% CI]",
+            "AUC",
+            "IQM final",
+            f"P(> {methods[0]})",
+            "interactions",
+        ]
+        body = [
+            [
+                m.method,
+                m.reading,
+                str(m.seeds),
+                _fmt_time(m.time_to_threshold),
+                *(
+                    [_fmt_time(m.eval_time_to_threshold) if m.eval_time_to_threshold else "-"]
+                    if has_eval
+                    else []
+                ),
+                f"{m.final_mean:.1f} [{m.final_low:.1f}, {m.final_high:.1f}]",
+                f"{m.auc:.1f}",
+                f"{m.iqm_final:.1f}",
+                f"{m.poi:.2f} [{m.poi_low:.2f}, {m.poi_high:.2f}]",
+                f"{m.env_interactions:.0f}",
+            ]
+            for m in metrics
+        ]
+        title = f"{e} (profile {prof}; threshold {thr:g} on the {window} moving average)"
+        if fmt == "markdown":
+            sys.stdout.write(f"**{title}**\n\n" + markdown_table(headers, body) + "\n")
+        else:
+            table = Table(title=title)
+            for h in headers:
+                table.add_column(h)
+            for row in body:
+                table.add_row(*row)
+            out.print(table)
+
+
+@app.command("export")
+@handle
+def export_runs(
+    what: Annotated[
+        str,
+        typer.Argument(
+            metavar="[WHAT]", help="store (default): bank the runs; tensorboard: their scalars."
+        ),
+    ] = "store",
+    to: Annotated[Path, typer.Option("--to", help="The directory to write into.")] = Path(),
+    results_dir: ResultsDir = Path("results"),
+    snapshots: Annotated[
+        str, typer.Option("--snapshots", help="conv (conv layers only), all or none.")
+    ] = "conv",
+) -> None:
+    """Copy every finished run, without checkpoints, into another store (banked
+    evidence): rows, step logs, manifests, snapshots. A run already there with the same
+    rows is skipped; one with different rows is refused (exit 1) and nothing is written.
+    `practice export tensorboard --to DIR` writes every run's scalars for TensorBoard."""
+    from practicecli import bank
+
+    if what not in ("store", "tensorboard"):
+        raise UsageError(f"export {what}: unknown (valid: store, tensorboard)")
+    if to == Path():
+        raise UsageError("export: --to DIR is required (the directory to write into)")
+    src = existing_store(results_dir, "--results-dir")
+    if what == "tensorboard":
+        from practicecli import tblog
+
+        for name, happened in tblog.export(src, to):
+            out.print(f"{name}: {happened}", markup=False)
+        out.print(f"wrote TensorBoard scalars to {to} (tensorboard --logdir {to})", markup=False)
+        return
+    if to.resolve() == src.root.resolve():
+        raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
+    _print_copy(bank.copy_runs([src], store.Store(to), snapshots), f"exported to {to}")  # type: ignore[arg-type]
+
+
+@app.command("import")
+@handle
+def import_runs(
+    sources: Annotated[
+        list[Path], typer.Argument(metavar="STORE", help="Stores to import (exported or not).")
+    ],
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Add the finished runs of other stores to this one. A run already here with the
+    same rows is skipped; one with different rows is refused (exit 1, naming both) and
+    nothing is written."""
+    from practicecli import bank
+
+    srcs = [existing_store(p, "import") for p in sources]
+    dest = store.Store(results_dir)
+    for s in srcs:
+        if s.root.resolve() == dest.root.resolve():
+            raise UsageError(f"import {s.root}: is the --results-dir itself")
+    _print_copy(bank.copy_runs(srcs, dest), f"imported into {results_dir}")
+
+
+def _print_copy(report: Any, what: str) -> None:
+    out.print(
+        f"{what}: {len(report.copied)} runs copied, {len(report.identical)} already there "
+        f"with identical rows",
+        markup=False,
+        soft_wrap=True,
+    )
+    if report.unfinished:
+        names = ", ".join(report.unfinished)
+        out.print(f"not copied (unfinished): {names}", markup=False, soft_wrap=True)
+
+
+@app.command()
+@handle
+def aggregate(
+    targets: Annotated[
+        list[str] | None, typer.Argument(metavar="TARGET", help="Figure ids, or all.")
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    reading: ReadingOpt = None,
+) -> None:
+    """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
+    from practicecli import aggregate as agg
+
+    figs = experiments.expand_targets(targets or ["all"])
+    results = store.Store(results_dir)
+    results.check_schema()
+    written, failed = agg.aggregate_figures(results, figs, profile, err, reading_of(reading))
+    for path in written:
+        out.print(str(path), markup=False)
+    if failed and not written:
+        raise typer.Exit(1)
+
+
+@app.command()
+@handle
+def report(
+    results_dir: ResultsDir = Path("results"),
+    output: Annotated[Path | None, typer.Option("--output", help="Write markdown here.")] = None,
+    html: Annotated[
+        Path | None,
+        typer.Option(
+            "--html",
+            help="Write one self-contained web page here (figures embedded; no markdown "
+            "on stdout unless --output is given too).",
+        ),
+    ] = None,
+    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    reading: ReadingOpt = None,
+) -> None:
+    """A markdown report: each claim of the thesis with our numbers and a verdict."""
+    from practicecli import report as rep
+
+    if profile is not None:
+        check_profile(profile)
+    results = store.Store(results_dir)
+    results.check_schema()
+    if html is not None:
+        from practicecli import bench, html_report
+
+        page = html_report.render(results, profile, reading_of(reading), bench.machine())
+        store.write_text(html, page)
+        out.print(f"wrote {html}", markup=False)
+        if output is None:
+            return
+    text = rep.build_report(results, profile, reading_of(reading))
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        store.write_text(output, text)
+        out.print(f"wrote {output}", markup=False)

@@ -1,0 +1,375 @@
+"""`practice list`, `show`, `run` and `status`: what a target needs and training it. Each
+command parses its options, calls experiments / executors, and renders the answer."""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from practicecli import costs, experiments, interrupts, store
+from practicecli.cli.common import (
+    CompileOpt,
+    DeviceOpt,
+    PrecisionOpt,
+    Profile,
+    ReadingOpt,
+    ResultsDir,
+    SetOpt,
+    app,
+    check_compile,
+    check_precision,
+    check_profile,
+    err,
+    fmt_duration,
+    handle,
+    out,
+    parse_seeds,
+    reading_of,
+)
+from practicecli.config import (
+    RunSpec,
+    flatten,
+    format_value,
+    parse_overrides,
+)
+from practicecli.costs import rates_machine, worker_efficiency
+from practicecli.errors import UsageError
+from practicecli.progress import PlainReporter, RichReporter
+
+
+def estimate_seconds(spec: RunSpec) -> float | None:
+    return costs.estimate_seconds(spec)
+
+
+@app.command("list")
+@handle
+def list_figures(profile: Profile = "paper") -> None:
+    """Every figure and table id with its runs and an estimated cost per seed."""
+    profile = check_profile(profile)
+    table = Table(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
+    for col in ("id", "what", "runs", "est. cost / seed"):
+        table.add_column(col)
+    for fig in experiments.FIGURES.values():
+        runs = (
+            ", ".join(f"{e}/{m}" for e, m in fig.run_keys())
+            if experiments.needs_runs(fig)
+            else "none"
+        )
+        cost: float | None = 0.0
+        if experiments.needs_runs(fig) and fig.kind == "reward":
+            ests = [estimate_seconds(s) for s in fig.specs(profile)]
+            cost = None if any(e is None for e in ests) else sum(e for e in ests if e is not None)
+        elif experiments.needs_runs(fig):
+            cost = None
+        table.add_row(fig.id, fig.title, runs, fmt_duration(cost))
+    out.print(table)
+
+
+@app.command()
+@handle
+def show(
+    target: Annotated[str, typer.Argument(metavar="TARGET", help="A figure id, e.g. fig5.5.")],
+    profile: Profile = "paper",
+    reading: ReadingOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Print the resolved spec of every run of TARGET, one `key = value` per line."""
+    fig = experiments.get_figure(target)
+    specs = fig.specs(check_profile(profile), parse_overrides(set_ or []), reading_of(reading))
+    if not specs:
+        out.print(f"# {fig.id}: needs no runs", markup=False)
+    for spec in specs:
+        out.print(
+            f"# {fig.id} {spec.env.id}/{spec.method} config_hash={spec.config_hash}",
+            markup=False,
+        )
+        for key, value in flatten(spec).items():
+            out.print(f"{key} = {format_value(value)}", markup=False, highlight=False)
+        out.print("")
+
+
+@app.command()
+@handle
+def run(
+    targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
+    seeds: Annotated[str, typer.Option("--seeds", help="Run seeds 0..N-1.")] = "1",
+    profile: Profile = "paper",
+    results_dir: ResultsDir = Path("results"),
+    device: DeviceOpt = "auto",
+    precision: PrecisionOpt = "fp32",
+    compile_: CompileOpt = "auto",
+    reading: ReadingOpt = None,
+    set_: SetOpt = None,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
+    method: Annotated[
+        list[str] | None, typer.Option("--method", help="Only these methods (repeatable).")
+    ] = None,
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Only these environments (repeatable).")
+    ] = None,
+    wait: Annotated[
+        bool, typer.Option("--wait", help="Wait for runs another process holds (else skip).")
+    ] = False,
+    executor: Annotated[str, typer.Option("--executor", help="local (default) or ray.")] = "local",
+    workers: Annotated[
+        str,
+        typer.Option(
+            "--workers",
+            envvar="PRACTICE_WORKERS",
+            help="local: runs in N processes at once; auto: one per core for maze runs, "
+            "one per 4 cores with Atari, one per GPU.",
+        ),
+    ] = "auto",
+    threads_per_run: Annotated[
+        int | None,
+        typer.Option("--threads-per-run", help="torch threads per run (default: cores/workers)."),
+    ] = None,
+    address: Annotated[
+        str | None, typer.Option("--address", help="ray: the cluster (default: a local one).")
+    ] = None,
+    cpus: Annotated[float, typer.Option("--cpus-per-run", help="ray: CPUs per run.")] = 1.0,
+    gpus: Annotated[
+        float, typer.Option("--gpus-per-run", help="ray: GPUs per run (fractions share one).")
+    ] = 0.0,
+    tensorboard: Annotated[
+        Path | None,
+        typer.Option(
+            "--tensorboard",
+            help="Write TensorBoard scalars live, one sub-directory per run "
+            "(needs practicecli[tensorboard]).",
+        ),
+    ] = None,
+) -> None:
+    """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed.
+
+    Ctrl-C or SIGTERM checkpoints and exits (130 / 143); rerun the same command to resume.
+    """
+    from practicecli import executors
+    from practicecli.devices import resolve_device
+
+    profile = check_profile(profile)
+    seed_list = parse_seeds(seeds)
+    check_precision(precision)
+    check_compile(compile_)
+    if device not in ("auto", "cpu", "cuda"):
+        raise UsageError(f"--device {device}: unknown (valid: auto, cpu, cuda)")
+    overrides = parse_overrides(set_ or [])
+    if precision != "fp32":
+        overrides = {"precision": precision, **overrides}
+    if compile_ != "auto":
+        overrides = {"compile": compile_, **overrides}
+    plan = experiments.plan_runs(
+        targets, profile, overrides, seed_list, method, env, reading_of(reading)
+    )
+    _check_layouts(plan)  # a malformed map is a usage error before anything is written
+    results = store.Store(results_dir)
+    todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
+    opts = _executor_options(
+        executor, workers, threads_per_run, address, cpus, gpus, wait, device, todo
+    )
+    if tensorboard is not None:
+        from practicecli import tblog
+
+        tblog.writer_class()  # a one-line usage error if the extra is missing
+        if tensorboard.exists() and not tensorboard.is_dir():
+            raise UsageError(f"--tensorboard {tensorboard}: is a file, not a directory")
+        opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
+    if dry_run:
+        _print_plan(plan, results, opts.workers if opts.executor == "local" else 1)
+        return
+    # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
+    dev = resolve_device(device) if opts.executor == "local" else None
+    if opts.address is not None:
+        executors.check_address(opts.address)  # before the progress bars
+    results.ensure_writable()
+    n_workers = opts.workers if opts.executor == "local" else 1
+    err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)
+    summary: list[tuple[RunSpec, int, Any, float]] = []
+    plain = not err.is_terminal  # a pipe, nohup, a CI log: rich would draw nothing
+    bars = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        transient=False,
+        disable=plain,
+    )
+    with interrupts.deferred(), bars:
+        overall = bars.add_task(f"runs ({profile})", total=len(plan))
+        labels = [executors.label_of(spec, seed) for spec, seed in plan]
+        reporters: dict[str, Any] = {
+            label: PlainReporter(err, label) if plain else RichReporter(bars, overall, label)
+            for label in labels
+        }
+
+        def done(spec: RunSpec, seed: int, result: Any, spent: float) -> None:
+            reporter = reporters[executors.label_of(spec, seed)]
+            reporter.close()
+            if result.status == "locked":
+                reporter.note(
+                    f"skipped {reporter.label}: another process runs it ({result.holder}); "
+                    "`practice status` shows it, `--wait` waits for it"
+                )
+            bars.advance(overall)
+            summary.append((spec, seed, result, spent))
+            if plain:
+                err.print(
+                    f"{len(summary)}/{len(plan)} runs: {reporter.label} {result.status}",
+                    markup=False,
+                    highlight=False,
+                )
+
+        where = str(dev) if dev is not None else device
+        executors.execute(plan, results.root, where, opts, reporters.__getitem__, done)
+    on = f"device {dev}" if dev is not None else f"Ray, device {device}"
+    table = Table(title=f"Runs in {results_dir} (profile {profile}, {on})")
+    table.add_column("run", no_wrap=True)
+    for col in ("status", "episodes", "RL steps", "interactions", "return, last 10%", "wall"):
+        table.add_column(col)
+    for spec, seed, r, spent in summary:
+        table.add_row(
+            f"{spec.env.id}/{spec.method} s{seed}",
+            r.status,
+            str(r.episodes),
+            str(r.env_steps),
+            str(r.env_interactions),
+            "-" if r.final_return is None else f"{r.final_return:.1f}",
+            fmt_duration(spent if r.status == "locked" else r.wall_s),
+        )
+    out.print(table)
+
+
+def _executor_options(
+    executor: str,
+    workers: str,
+    threads: int | None,
+    address: str | None,
+    cpus: float,
+    gpus: float,
+    wait: bool,
+    device: str,
+    todo: list[RunSpec],
+) -> Any:
+    from practicecli import executors
+
+    if executor not in executors.EXECUTORS:
+        raise UsageError(
+            f"--executor {executor}: unknown (valid: {', '.join(executors.EXECUTORS)})"
+        )
+    n = executors.parse_workers(workers, device, todo)
+    if executor == "ray" and workers not in ("1", "auto"):
+        raise UsageError(f"--workers {workers}: local only (Ray places runs by --cpus-per-run)")
+    if executor == "local" and address is not None:
+        raise UsageError(f"--address {address}: only with --executor ray")
+    if threads is not None and threads < 1:
+        raise UsageError(f"--threads-per-run {threads}: must be 1 or more")
+    if cpus <= 0 or gpus < 0:
+        bad = f"--cpus-per-run {cpus:g}" if cpus <= 0 else f"--gpus-per-run {gpus:g}"
+        raise UsageError(f"{bad}: must be positive (GPUs may be 0 or a fraction)")
+    return executors.Options(executor, n, threads, address, cpus, gpus, wait)
+
+
+def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
+    from practicecli.envs import registry
+
+    for spec in {s.config_hash: s for s, _ in plan}.values():
+        e = spec.env
+        if registry.info(e.id).is_grid and (e.map_file is not None or e.layout_seed is not None):
+            registry.layout_of(spec)
+
+
+def _run_state(results: store.Store, spec: RunSpec, seed: int) -> str:
+    """new, done or resume (anything else with a manifest)."""
+    m = results.read_manifest(results.run_dir(spec, seed)) if results.runs.is_dir() else None
+    return "new" if m is None else ("done" if m.get("status") == "done" else "resume")
+
+
+def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
+    return _run_state(results, spec, seed) == "done"
+
+
+def _plan_line(
+    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
+) -> str:
+    """The first line of `practice run`: how much it is about to do."""
+    states = [_run_state(results, spec, seed) for spec, seed in plan]
+    ests = [
+        estimate_seconds(spec) or 0.0
+        for (spec, _), st in zip(plan, states, strict=True)
+        if st != "done"
+    ]
+    todo = len(ests)
+    wall = sum(ests) / (workers * worker_efficiency()) if workers > 1 else sum(ests)
+    resume = sum(st == "resume" for st in states)
+    return (
+        f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} from a checkpoint), "
+        f"{len(plan) - todo} done; estimated {fmt_duration(wall)} with {workers} at once "
+        "(`--dry-run` shows the plan)"
+    )
+
+
+def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: int) -> None:
+    table = Table(title="Plan (dry run)")
+    for col in ("run", "seed", "config", "state", "est. time"):
+        table.add_column(col)
+    total = 0.0
+    for spec, seed in plan:
+        state = _run_state(results, spec, seed).replace("done", "skip (done)")
+        est = estimate_seconds(spec) if state != "skip (done)" else 0.0
+        total += est or 0.0
+        table.add_row(
+            f"{spec.env.id}/{spec.method}", str(seed), spec.config_hash, state, fmt_duration(est)
+        )
+    out.print(table)
+    line = (
+        f"{len(plan)} runs, estimated {fmt_duration(total)} one after another at the rates "
+        f"measured on {rates_machine()}"
+    )
+    if workers > 1:
+        wall = total / (workers * worker_efficiency())
+        line += f"; {workers} at once (--workers): about {fmt_duration(wall)}"
+    out.print(line)
+
+
+@app.command()
+@handle
+def status(results_dir: ResultsDir = Path("results")) -> None:
+    """Every run in the store: done, running (with its lock holder), interrupted, failed."""
+    results = store.Store(results_dir)
+    if results.root.exists() and not results.root.is_dir():
+        raise UsageError(f"--results-dir {results_dir}: is a file, not a directory")
+    results.check_schema()
+    states = results.run_states()
+    if not states:
+        out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
+        return
+    table = Table(title=f"Runs in {results_dir}")
+    for col in ("run", "state", "episodes", "checkpoint", "updated", "detail"):
+        table.add_column(col, overflow="fold")
+    for r in states:
+        table.add_row(
+            r["run"],
+            r["state"],
+            "-" if r["episodes"] is None else str(r["episodes"]),
+            r.get("checkpoint", "-"),
+            r["updated"] or "-",
+            r["detail"],
+        )
+    out.print(table)
+    counts = collections.Counter(r["state"] for r in states)
+    out.print(", ".join(f"{n} {k}" for k, n in counts.items()))
