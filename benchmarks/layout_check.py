@@ -16,7 +16,7 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parent.parent / "practicecli"
 MAX_LINES = 450
-ENGINE_USERS = {"executors.py", "bench.py", "bench_memory.py", "engine.py"}
+ENGINE_USERS = {"executors.py", "bench.py", "bench_memory.py", "bench_update.py", "engine.py"}
 # a run directory's file names as string literals (not methods such as read_manifest)
 NAMES = re.compile(r"[\"'](_checkpoint|_manifest|_snapshots|_steps\.parquet|episodes\.parquet)")
 

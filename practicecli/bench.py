@@ -10,7 +10,6 @@ import numpy as np
 import torch
 
 from practicecli.envs import registry
-from practicecli.replay import Batch
 
 
 def _rss_bytes() -> int:
@@ -66,8 +65,8 @@ def machine() -> dict[str, Any]:
 def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: float = 3.0) -> dict:
     """Fill a replay with ``capacity`` real preprocessed transitions (random actions),
     then time minibatch sampling. Resident memory is measured around the fill."""
-    from practicecli.config import resolve
     from practicecli.engine import game_over, make_env
+    from practicecli.profiles import resolve
     from practicecli.replay import ReplayMemory
 
     spec = resolve(env_id, "base", "paper")
@@ -158,9 +157,9 @@ def bench_practice(
     import tempfile
     from pathlib import Path
 
-    from practicecli.config import resolve
     from practicecli.engine import Engine
     from practicecli.methods import Collect
+    from practicecli.profiles import resolve
 
     out = []
     for env_id in env_ids:
@@ -228,172 +227,6 @@ def bench_practice(
     return out
 
 
-def _bare_q_network(c: int, h: int, w: int, n_actions: int) -> torch.nn.Module:
-    """The Nature-DQN network written out as a plain ``nn.Sequential``."""
-    from torch import nn
-
-    from practicecli.networks import conv_output_hw
-
-    oh, ow = conv_output_hw(h, w)
-    return nn.Sequential(
-        nn.Conv2d(c, 32, 8, 4),
-        nn.ReLU(),
-        nn.Conv2d(32, 64, 4, 2),
-        nn.ReLU(),
-        nn.Conv2d(64, 64, 3, 1),
-        nn.ReLU(),
-        nn.Flatten(),
-        nn.Linear(64 * oh * ow, 512),
-        nn.ReLU(),
-        nn.Linear(512, n_actions),
-    )
-
-
-class _BareUpdate:
-    """The DQN update as one would write it with no engine around it (CleanRL style):
-    NumPy batch -> tensors, target forward under no_grad, Huber, RMSprop step."""
-
-    def __init__(
-        self,
-        spec: Any,
-        obs_shape: tuple[int, ...],
-        channels_first: bool,
-        n_actions: int,
-        device: torch.device,
-        channels_last: bool,
-    ) -> None:
-        d = spec.dqn
-        c, h, w = obs_shape if channels_first else (obs_shape[2], obs_shape[0], obs_shape[1])
-        self.channels_first, self.device, self.d = channels_first, device, d
-        self.bf16 = spec.precision == "bf16"
-        self.online = _bare_q_network(c, h, w, n_actions).to(device)
-        if d.target_update_env_steps == 1:
-            self.target = self.online  # Table 5.1: synced every step
-        else:
-            self.target = _bare_q_network(c, h, w, n_actions).to(device)
-            self.target.load_state_dict(self.online.state_dict())
-        if channels_last:
-            self.online.to(memory_format=torch.channels_last)
-            self.target.to(memory_format=torch.channels_last)
-        self.opt = torch.optim.RMSprop(
-            self.online.parameters(), lr=d.lr, alpha=d.rmsprop_alpha, eps=d.rmsprop_eps
-        )
-
-    def _x(self, a: np.ndarray) -> torch.Tensor:
-        t = torch.from_numpy(a).to(self.device)
-        t = t if self.channels_first else t.permute(0, 3, 1, 2)
-        return t.float() / 255.0
-
-    def __call__(self, b: Any) -> None:
-        import contextlib
-
-        from torch.nn import functional as F
-
-        amp = (
-            torch.autocast(self.device.type, dtype=torch.bfloat16)
-            if self.bf16
-            else contextlib.nullcontext()
-        )
-        obs, next_obs = self._x(b.obs), self._x(b.next_obs)
-        actions = torch.from_numpy(b.actions).to(self.device)
-        rewards = torch.from_numpy(b.rewards).to(self.device)
-        done = torch.from_numpy(b.terminated).to(self.device).float()
-        with torch.no_grad(), amp:
-            next_q = self.target(next_obs).float().max(dim=1).values
-        y = rewards + self.d.gamma * (1.0 - done) * next_q
-        with amp:
-            q = self.online(obs).float().gather(1, actions[:, None]).squeeze(1)
-        loss = F.huber_loss(q, y, delta=self.d.huber_delta)
-        self.opt.zero_grad()
-        loss.backward()
-        self.opt.step()
-
-
-def bench_update(
-    env_id: str,
-    device: torch.device,
-    precision: str,
-    compile_: str = "auto",
-    updates: int = 30,
-    rounds: int = 3,
-) -> dict:
-    """DQN updates per second: the engine's ``dqn_update`` (paper settings: Table 5.2 for
-    Atari, minibatch 64 and a separate target network; Table 5.1 for the maze) beside
-    the same update as a bare PyTorch loop, in channels-last (as the engine) and in
-    plain NCHW. ``compile_``: as a paper-profile run of the env would (auto), on or
-    off; when the engine compiles, its eager update is timed too. Every variant
-    consumes the same pre-sampled uint8 minibatches, so replay sampling is not in the
-    figure; rounds alternate the variants, medians. The warm-up (3 updates, compiling
-    included) is not timed."""
-    import tempfile
-    from dataclasses import replace
-    from pathlib import Path
-
-    from practicecli.config import resolve
-    from practicecli.engine import Engine
-    from practicecli.update import compile_wanted
-
-    overrides = {"precision": precision, "dqn.replay_capacity": "10000", "compile": compile_}
-    spec = resolve(env_id, "base", "paper", overrides)
-    compiled = compile_wanted(spec)
-    rng = np.random.default_rng(0)
-    with tempfile.TemporaryDirectory() as tmp:
-        eng = Engine(spec, 0, Path(tmp) / "run", device)
-        shape, n_actions, bs = eng.obs_shape, eng.num_actions, spec.dqn.batch_size
-        batches = [
-            Batch(
-                obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                actions=rng.integers(0, n_actions, bs).astype(np.int64),
-                rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
-                next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                terminated=rng.random(bs) < 0.01,
-            )
-            for _ in range(4)
-        ]
-        variants: dict[str, Any] = {"engine": eng.dqn_update}
-        if compiled:
-            eager_spec = replace(spec, compile="off")
-            variants["engine_eager"] = Engine(eager_spec, 0, Path(tmp) / "eager", device).dqn_update
-        variants["bare"] = _BareUpdate(spec, shape, eng.channels_first, n_actions, device, True)
-        variants["bare_nchw"] = _BareUpdate(
-            spec, shape, eng.channels_first, n_actions, device, False
-        )
-
-        def loop(fn: Any, n: int) -> None:
-            for i in range(n):
-                fn(batches[i % len(batches)])
-
-        for fn in variants.values():  # warm-up: RMSprop state, oneDNN kernels
-            loop(fn, 3)
-        rates: dict[str, list[float]] = {k: [] for k in variants}
-        for _ in range(rounds):
-            for name, fn in variants.items():
-                rates[name].append(updates / _timed(lambda f=fn: loop(f, updates), device))
-    row: dict[str, Any] = {
-        "bench": "update",
-        "env": env_id,
-        "device": str(device),
-        "precision": precision,
-        "batch_size": bs,
-        "separate_target_network": spec.dqn.target_update_env_steps != 1,
-        "engine_compiled": compiled,
-    }
-    for name in variants:
-        row[f"{name}_updates_per_s"] = round(float(np.median(rates[name])), 2)
-    row["engine_vs_bare"] = round(row["engine_updates_per_s"] / row["bare_updates_per_s"], 3)
-    if compiled:
-        row["compiled_vs_eager"] = round(
-            row["engine_updates_per_s"] / row["engine_eager_updates_per_s"], 3
-        )
-    row["channels_last_vs_nchw"] = round(
-        row["bare_updates_per_s"] / row["bare_nchw_updates_per_s"], 3
-    )
-    row["rounds"] = rounds
-    row["updates_per_round"] = updates
-    row["machine"] = machine()
-    return row
-
-
 class _StepClock:
     """A reporter that notes the time of RL training's first DQN update (at the end of
     that env step) and of the env step before it."""
@@ -444,8 +277,9 @@ def bench_throughput(
     import tempfile
     from pathlib import Path
 
-    from practicecli.config import ATARI_ENVS, resolve
+    from practicecli.config import ATARI_ENVS
     from practicecli.engine import Engine
+    from practicecli.profiles import resolve
     from practicecli.update import compile_wanted
 
     atari = env_id in ATARI_ENVS

@@ -15,7 +15,7 @@ from scipy import stats as sps
 
 from practicecli import analysis, oracle, readings
 from practicecli import stats as st
-from practicecli.config import resolve
+from practicecli.profiles import resolve
 from practicecli.store import Store
 
 SPIKE = 10.0  # a logged TD-loss mean above this many times the run's median: a spike

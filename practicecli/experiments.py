@@ -9,9 +9,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 from practicecli import readings
-from practicecli.config import ATARI_ENVS, RunSpec, resolve
+from practicecli.config import ATARI_ENVS, RunSpec
 from practicecli.envs import registry
 from practicecli.errors import UsageError
+from practicecli.profiles import resolve
 from practicecli.readings import Reading
 
 Kind = Literal["maze_layout", "atari_frame", "reward", "epsilon", "activations", "table"]

@@ -15,10 +15,11 @@ import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
 from practicecli import analysis, oracle, plots, stats, store
-from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value, resolve
+from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value
 from practicecli.envs import registry
 from practicecli.errors import PracticeError, RunFailure
 from practicecli.experiments import THRESHOLDS, Figure, Panel, file_name
+from practicecli.profiles import resolve
 from practicecli.readings import Reading
 
 

@@ -45,7 +45,7 @@ class Reading:
 
     def apply(self, spec: RunSpec) -> RunSpec:
         """The spec with this reading's overrides, if it covers the spec's environment."""
-        from practicecli.config import apply_overrides
+        from practicecli.overrides import apply_overrides
 
         if spec.env.id not in self.envs or not self.overrides:
             return spec
@@ -158,7 +158,8 @@ def get(reading: Reading | str | None) -> Reading:
 
 def load_file(path: Path) -> Reading:
     """A user's reading from TOML, validated like ``--set`` against a maze spec."""
-    from practicecli.config import ENVS, paper_spec
+    from practicecli.config import ENVS
+    from practicecli.profiles import paper_spec
 
     try:
         data: dict[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))

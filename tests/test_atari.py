@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from practicecli import experiments
-from practicecli.config import resolve
 from practicecli.engine import Engine
 from practicecli.envs.atari import make_atari
 from practicecli.methods import Collect, Practice, Train, Transfer, build_schedule
+from practicecli.profiles import resolve
 
 
 @pytest.mark.parametrize(("game", "actions"), [("pong", 6), ("breakout", 4), ("freeway", 3)])

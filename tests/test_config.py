@@ -2,8 +2,10 @@ from __future__ import annotations
 
 import pytest
 
-from practicecli.config import apply_overrides, config_hash, flatten, from_dict, resolve, to_dict
+from practicecli.config import config_hash, flatten, from_dict, to_dict
 from practicecli.errors import UsageError
+from practicecli.overrides import apply_overrides
+from practicecli.profiles import resolve
 
 
 def test_paper_profile_is_the_thesis():

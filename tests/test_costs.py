@@ -9,9 +9,10 @@ import pytest
 import torch
 
 from practicecli import costs
-from practicecli.config import ENVS, METHODS, PROFILES, resolve
+from practicecli.config import ENVS, METHODS, PROFILES
 from practicecli.engine import run_one
 from practicecli.methods import Collect, Practice, Train, build_schedule
+from practicecli.profiles import resolve
 from practicecli.store import Store
 
 

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from practicecli import faults
-from practicecli.config import resolve
 from practicecli.engine import Engine, NullReporter, run_one
 from practicecli.methods import Collect, Practice, Train
+from practicecli.profiles import resolve
 from practicecli.store import Store
 
 CPU = torch.device("cpu")

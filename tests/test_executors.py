@@ -54,7 +54,7 @@ def one_worker(tmp_path_factory):
 
 def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(monkeypatch):
     from practicecli import executors
-    from practicecli.config import resolve
+    from practicecli.profiles import resolve
 
     maze = resolve("maze8", "base", "smoke")
     atari = resolve("breakout", "base", "smoke")

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 import torch
 
-from practicecli.bench import _BareUpdate
-from practicecli.config import resolve
+from practicecli.bench_update import _BareUpdate
 from practicecli.engine import Engine, NullReporter
 from practicecli.errors import RunFailure
 from practicecli.networks import set_frozen
+from practicecli.profiles import resolve
 from practicecli.replay import Batch
 
 CPU = torch.device("cpu")

@@ -12,10 +12,9 @@ import pytest
 import torch
 
 from practicecli import faults, store
-from practicecli.config import resolve
 from practicecli.engine import run_one
-from practicecli.store import CHECKPOINT, CHECKPOINT_PREV
-from practicecli.store import RunLock, Store
+from practicecli.profiles import resolve
+from practicecli.store import CHECKPOINT, CHECKPOINT_PREV, RunLock, Store
 
 CPU = torch.device("cpu")
 SMOKE = ["--profile", "smoke", "--device", "cpu"]

@@ -1,7 +1,8 @@
 from __future__ import annotations
 
-from practicecli.config import CONV, DENSE, resolve
+from practicecli.config import CONV, DENSE
 from practicecli.methods import Collect, Freeze, Practice, Train, Transfer, build_schedule
+from practicecli.profiles import resolve
 
 
 def _train_total(phases):

@@ -13,12 +13,13 @@ import pytest
 import torch
 
 from practicecli import bank, readings
-from practicecli.config import EpsilonConfig, config_hash, flatten, format_value, resolve
+from practicecli.config import EpsilonConfig, config_hash, flatten, format_value
 from practicecli.engine import Engine, run_one
 from practicecli.errors import RunFailure, UsageError
 from practicecli.methods import Freeze, Train, build_schedule
 from practicecli.networks import layer_parameters
 from practicecli.oracle import first_threshold_episode, oracle_for
+from practicecli.profiles import resolve
 from practicecli.schedules import epsilon, epsilon_array
 from practicecli.store import Store
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from practicecli import report, store
-from practicecli.config import resolve, to_dict
+from practicecli.config import to_dict
+from practicecli.profiles import resolve
 from practicecli.report import _caveated, claim7_verdict, difference_ci, judge
 
 SEEDS = range(5)

@@ -130,8 +130,9 @@ def bench_throughput(
     """Env steps per second of real base-DQN training at the paper settings (Atari:
     Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
     from practicecli import bench
-    from practicecli.config import ATARI_ENVS, resolve
+    from practicecli.config import ATARI_ENVS
     from practicecli.devices import resolve_device
+    from practicecli.profiles import resolve
 
     check_env(env)
     check_precision(precision)
@@ -162,14 +163,17 @@ def bench_update(
     as_json: JsonOpt = False,
 ) -> None:
     """DQN updates per second: the engine's update beside a bare PyTorch loop."""
-    from practicecli import bench
     from practicecli.devices import resolve_device
 
     check_env(env)
     check_precision(precision)
     check_compile(compile_)
     check_counts(("--updates", updates), ("--rounds", rounds))
-    row = bench.bench_update(env, resolve_device(device), precision, compile_, updates, rounds)
+    from practicecli import bench_update
+
+    row = bench_update.bench_update(
+        env, resolve_device(device), precision, compile_, updates, rounds
+    )
     _print_bench([row], as_json, f"DQN update, {env}")
 
 

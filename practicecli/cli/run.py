@@ -39,14 +39,10 @@ from practicecli.cli.common import (
     parse_seeds,
     reading_of,
 )
-from practicecli.config import (
-    RunSpec,
-    flatten,
-    format_value,
-    parse_overrides,
-)
+from practicecli.config import RunSpec, flatten, format_value
 from practicecli.costs import rates_machine, worker_efficiency
 from practicecli.errors import UsageError
+from practicecli.overrides import parse_overrides
 from practicecli.progress import PlainReporter, RichReporter
 
 
@@ -193,7 +189,9 @@ def run(
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
     if opts.address is not None:
-        executors.check_address(opts.address)  # before the progress bars
+        from practicecli import ray_executor
+
+        ray_executor.check_address(opts.address)  # before the progress bars
     results.ensure_writable()
     n_workers = opts.workers if opts.executor == "local" else 1
     err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)

@@ -1,0 +1,91 @@
+"""`practice export` and `practice import`: bank finished runs in another store (or
+their scalars for TensorBoard) and combine stores. Each command parses, calls
+practicecli.bank / practicecli.tblog, and renders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from practicecli import store
+from practicecli.cli.common import (
+    ResultsDir,
+    app,
+    existing_store,
+    handle,
+    out,
+)
+from practicecli.errors import UsageError
+
+
+@app.command("export")
+@handle
+def export_runs(
+    what: Annotated[
+        str,
+        typer.Argument(
+            metavar="[WHAT]", help="store (default): bank the runs; tensorboard: their scalars."
+        ),
+    ] = "store",
+    to: Annotated[Path, typer.Option("--to", help="The directory to write into.")] = Path(),
+    results_dir: ResultsDir = Path("results"),
+    snapshots: Annotated[
+        str, typer.Option("--snapshots", help="conv (conv layers only), all or none.")
+    ] = "conv",
+) -> None:
+    """Copy every finished run, without checkpoints, into another store (banked
+    evidence): rows, step logs, manifests, snapshots. A run already there with the same
+    rows is skipped; one with different rows is refused (exit 1) and nothing is written.
+    `practice export tensorboard --to DIR` writes every run's scalars for TensorBoard."""
+    from practicecli import bank
+
+    if what not in ("store", "tensorboard"):
+        raise UsageError(f"export {what}: unknown (valid: store, tensorboard)")
+    if to == Path():
+        raise UsageError("export: --to DIR is required (the directory to write into)")
+    src = existing_store(results_dir, "--results-dir")
+    if what == "tensorboard":
+        from practicecli import tblog
+
+        for name, happened in tblog.export(src, to):
+            out.print(f"{name}: {happened}", markup=False)
+        out.print(f"wrote TensorBoard scalars to {to} (tensorboard --logdir {to})", markup=False)
+        return
+    if to.resolve() == src.root.resolve():
+        raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
+    _print_copy(bank.copy_runs([src], store.Store(to), snapshots), f"exported to {to}")  # type: ignore[arg-type]
+
+
+@app.command("import")
+@handle
+def import_runs(
+    sources: Annotated[
+        list[Path], typer.Argument(metavar="STORE", help="Stores to import (exported or not).")
+    ],
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Add the finished runs of other stores to this one. A run already here with the
+    same rows is skipped; one with different rows is refused (exit 1, naming both) and
+    nothing is written."""
+    from practicecli import bank
+
+    srcs = [existing_store(p, "import") for p in sources]
+    dest = store.Store(results_dir)
+    for s in srcs:
+        if s.root.resolve() == dest.root.resolve():
+            raise UsageError(f"import {s.root}: is the --results-dir itself")
+    _print_copy(bank.copy_runs(srcs, dest), f"imported into {results_dir}")
+
+
+def _print_copy(report: Any, what: str) -> None:
+    out.print(
+        f"{what}: {len(report.copied)} runs copied, {len(report.identical)} already there "
+        f"with identical rows",
+        markup=False,
+        soft_wrap=True,
+    )
+    if report.unfinished:
+        names = ", ".join(report.unfinished)
+        out.print(f"not copied (unfinished): {names}", markup=False, soft_wrap=True)

@@ -1,0 +1,205 @@
+"""Profiles: the thesis's numbers for every environment and method (``paper``), the
+shrunk budgets of ``quick`` and ``smoke``, and ``resolve``, which puts a spec together:
+paper numbers, under a reading of the open settings, shrunk by a profile, then the
+user's ``--set`` overrides. Smaller profiles shrink budgets only."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from practicecli import readings
+from practicecli.config import (
+    ENVS,
+    MAZE_ENVS,
+    METHODS,
+    PROFILES,
+    DQNConfig,
+    EnvConfig,
+    EpsilonConfig,
+    PracticeConfig,
+    RunSpec,
+    ScheduleConfig,
+)
+from practicecli.errors import UsageError
+from practicecli.overrides import apply_overrides
+from practicecli.readings import Reading
+
+
+def paper_spec(env: str, method: str) -> RunSpec:
+    """The thesis's numbers for one environment and method (SPEC.md's table)."""
+    if env not in ENVS:
+        raise UsageError(f"unknown environment {env!r} (valid: {', '.join(ENVS)})")
+    if method not in METHODS:
+        raise UsageError(f"unknown method {method!r} (valid: {', '.join(METHODS)})")
+    if env in MAZE_ENVS:
+        return RunSpec(env=EnvConfig(id=env), method=method)
+    # Atari: Table 5.2 and Sections 5.3-5.5.
+    eps_steps = 1_000_000 if method == "base" else 250_000
+    return RunSpec(
+        env=EnvConfig(id=env, max_episode_steps=27_000),
+        method=method,
+        dqn=DQNConfig(
+            batch_size=64,
+            replay_capacity=1_000_000,
+            gamma=0.99,
+            lr=1e-4,
+            target_update_env_steps=10_000,
+            learning_starts=10_000,
+            train_every=4,
+            epsilon=EpsilonConfig(kind="linear", start=1.0, end=0.1, decay_steps=eps_steps),
+        ),
+        practice=PracticeConfig(
+            batch_size=64,
+            lr=1e-3,
+            memory_size=100_000,
+            initial_steps=1_000_000,
+            iteration_steps=100,
+        ),
+        schedule=ScheduleConfig(
+            rl_budget=2_000_000,
+            budget_unit="env_steps",
+            n_iter=40,
+            iteration_rl=500_000,
+            shared_initial_rl=500_000,
+            shared_initial_practice=250_000,
+            iteration_frozen=(),
+        ),
+        checkpoint_interval_s=1_800.0,  # an Atari checkpoint holds the 7 GB replay
+        log_interval=1_000,
+    )
+
+
+def _shrink(spec: RunSpec, profile: str) -> RunSpec:
+    if profile == "paper":
+        return spec
+    maze = spec.env.id in MAZE_ENVS
+    if profile == "quick" and maze:
+        # A third of the RL budget with a per-episode ε schedule compressed to match
+        # (ε at the last episode is the paper's 0.99**300; a per-step ε is left as it
+        # is), episodes cut at 150 moves (the shortest paths are 14 and 22), and a
+        # tenth of the practice data and steps.
+        eps = spec.dqn.epsilon
+        if eps.kind == "exponential" and eps.clock == "episode":
+            eps = dataclasses.replace(eps, decay=eps.decay**3)
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            env=dataclasses.replace(spec.env, max_episode_steps=150),
+            dqn=dataclasses.replace(spec.dqn, epsilon=eps),
+            practice=dataclasses.replace(
+                spec.practice, memory_size=1_000, initial_steps=300, iteration_steps=30
+            ),
+            schedule=dataclasses.replace(
+                spec.schedule,
+                rl_budget=100,
+                iteration_rl=7,
+                shared_initial_rl=7,
+                shared_initial_practice=75,
+            ),
+            checkpoint_interval_s=120.0,
+        )
+    if profile == "smoke" and maze:
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            env=dataclasses.replace(spec.env, max_episode_steps=40),
+            practice=dataclasses.replace(
+                spec.practice, memory_size=200, initial_steps=4, iteration_steps=2
+            ),
+            schedule=dataclasses.replace(
+                spec.schedule,
+                rl_budget=6,
+                n_iter=2,
+                iteration_rl=2,
+                shared_initial_rl=2,
+                shared_initial_practice=2,
+            ),
+            log_interval=10,
+            checkpoint_phase_ends="none",
+        )
+    return _shrink_atari(spec, profile)
+
+
+def _shrink_atari(spec: RunSpec, profile: str) -> RunSpec:
+    """Atari budgets divided: quick (1/20 RL, 1/200 practice) fits a CPU afternoon per
+    run; smoke is a few hundred steps with games cut short, for tests."""
+    d, p, s = spec.dqn, spec.practice, spec.schedule
+    if profile == "quick":
+        return dataclasses.replace(
+            spec,
+            profile=profile,
+            dqn=dataclasses.replace(
+                d,
+                replay_capacity=100_000,
+                epsilon=dataclasses.replace(d.epsilon, decay_steps=d.epsilon.decay_steps // 20),
+            ),
+            practice=dataclasses.replace(p, memory_size=10_000, initial_steps=5_000),
+            schedule=dataclasses.replace(
+                s,
+                rl_budget=100_000,
+                iteration_rl=25_000,
+                shared_initial_rl=25_000,
+                shared_initial_practice=1_250,
+                early_stop_patience=25_000,
+            ),
+            checkpoint_interval_s=600.0,
+        )
+    return dataclasses.replace(
+        spec,
+        profile=profile,
+        env=dataclasses.replace(spec.env, max_episode_steps=150),
+        dqn=dataclasses.replace(
+            d,
+            replay_capacity=1_000,
+            learning_starts=200,
+            target_update_env_steps=100,
+            epsilon=dataclasses.replace(d.epsilon, decay_steps=400),
+        ),
+        practice=dataclasses.replace(p, memory_size=300, initial_steps=3, iteration_steps=2),
+        schedule=dataclasses.replace(
+            s,
+            rl_budget=400,
+            n_iter=2,
+            iteration_rl=150,
+            shared_initial_rl=150,
+            shared_initial_practice=2,
+            early_stop_patience=200,
+        ),
+        checkpoint_interval_s=600.0,
+        checkpoint_phase_ends="none",
+        log_interval=10,
+    )
+
+
+def resolve(
+    env: str,
+    method: str,
+    profile: str,
+    overrides: dict[str, str] | None = None,
+    reading: Reading | str | None = None,
+) -> RunSpec:
+    """Paper numbers under a reading of the open settings (default: the project's
+    default reading), shrunk by the profile, then the user's ``--set`` overrides.
+
+    The spec's ``reading`` label is the reading's name while ``--set`` leaves the
+    content hash alone; otherwise the name of a built-in reading with the same hash,
+    or ``custom``.
+    """
+    if profile not in PROFILES:
+        raise UsageError(f"unknown profile {profile!r} (valid: {', '.join(PROFILES)})")
+    r = readings.get(reading)
+    base = _shrink(r.apply(paper_spec(env, method)), profile)
+    spec = apply_overrides(base, overrides or {})
+    label = r.label_for(env)
+    if spec.config_hash != base.config_hash:
+        label = _named_reading_with(spec, env, method, profile) or "custom"
+    return dataclasses.replace(spec, reading=label)
+
+
+def _named_reading_with(spec: RunSpec, env: str, method: str, profile: str) -> str | None:
+    """The built-in reading whose resolved spec is ``spec`` (same content hash)."""
+    want = spec.config_hash
+    for r in readings.READINGS.values():
+        if _shrink(r.apply(paper_spec(env, method)), profile).config_hash == want:
+            return r.label_for(env)
+    return None
