@@ -55,9 +55,12 @@ class ArmResult:
     finals: list[float]
 
 
-def arm_result(results: Store, arm: Arm, env: str, profile: str) -> ArmResult | None:
+def arm_result(
+    results: Store, arm: Arm, env: str, profile: str, first: int | None = None
+) -> ArmResult | None:
+    """The arm's row from the store's finished runs (only seeds below ``first`` if set)."""
     spec = resolve(env, arm.method, profile, dict(arm.overrides), arm.reading)
-    runs = analysis.load_method_runs(results, spec)
+    runs = analysis.load_method_runs(results, spec, None if first is None else list(range(first)))
     if runs is None:
         return None
     threshold = 0.0
@@ -140,4 +143,41 @@ def tables(results: Store, env: str = "maze8", profile: str = "quick") -> str:
                 else "difference in learning seeds significant never: too few seeds."
             )
         )
+    if out:
+        out.append("\n" + decision(results, env, profile))
     return "\n".join(out) or f"no study runs in {results.root} ({env}, profile {profile})\n"
+
+
+SEEDS_NEEDED = 8  # base seeds per feasible reading before the rule may decide
+
+
+def decide(
+    feasible: dict[str, bool], learned: dict[str, int], seeds: dict[str, int], needed: int
+) -> tuple[str | None, str]:
+    """(the default reading by ``readings.choose_default``, or None while a feasible
+    reading has fewer than ``needed`` finished base seeds; the reason in words)."""
+    ok = [n for n, f in feasible.items() if f]
+    short = [f"{n} ({seeds.get(n, 0)} of {needed})" for n in ok if seeds.get(n, 0) < needed]
+    if short:
+        return None, "not yet: too few finished base seeds under " + ", ".join(short)
+    # the rule counts the first ``needed`` seeds' outcomes only (the declared design)
+    chosen = readings.choose_default(feasible, {n: learned[n] for n in ok})
+    counts = ", ".join(f"{n} {learned[n]}/{seeds[n]}" for n in ok) or "none feasible"
+    return chosen, f"base seeds ending above 0 among the feasible readings: {counts}"
+
+
+def decision(results: Store, env: str = "maze8", profile: str = "quick") -> str:
+    """The declared rule applied to the store's base runs, in one paragraph."""
+    from practicecli import report
+
+    feasible = {name: report.feasible(r) for name, r in readings.READINGS.items()}
+    learned, seeds = {}, {}
+    for name, ok in feasible.items():
+        if not ok:
+            continue
+        r = arm_result(results, Arm(name, "base"), env, profile, first=SEEDS_NEEDED)
+        learned[name], seeds[name] = (r.learned, r.seeds) if r else (0, 0)
+    chosen, why = decide(feasible, learned, seeds, SEEDS_NEEDED)
+    if chosen is None:
+        return f"Decision by the declared rule: {why}.\n"
+    return f"Decision by the declared rule: **{chosen}** ({why}).\n"
