@@ -138,7 +138,7 @@ READINGS: dict[str, Reading] = {
 }
 
 # The reading a spec is resolved under when none is named (docs/readings.md says why).
-DEFAULT_READING = LITERAL
+DEFAULT_READING = "eps-per-step"  # chosen by choose_default on the study (docs/readings.md)
 
 
 def get(reading: Reading | str | None) -> Reading:

@@ -47,7 +47,7 @@ def test_hash_is_content_and_ignores_the_profile_label():
 
 def test_overrides_are_typed():
     s = apply_overrides(
-        resolve("maze8", "iterative", "paper"),
+        resolve("maze8", "iterative", "paper", None, "literal"),  # a per-episode ε
         {
             "dqn.batch_size": "32",
             "dqn.epsilon.kind": "linear",

@@ -68,9 +68,20 @@ def test_env_interactions_accounting(smoke_store):
     assert (base["env_step"] == base["length"].cumsum()).all()
 
 
-def test_epsilon_logged_per_episode_follows_table_5_1(smoke_store):
+def test_epsilon_logged_per_episode_follows_the_reading(smoke_store, tmp_path):
+    # the default reading, eps-per-step: an episode's ε is the one its last step used,
+    # 0.99 ** (the RL steps before that step), never below 0.01
     df = rows_of(smoke_store, "base")
-    assert df["epsilon"].tolist() == pytest.approx([0.99**k for k in range(6)])
+    want = [max(0.01, 0.99 ** (s - 1)) for s in df["env_step"]]
+    assert df["epsilon"].tolist() == pytest.approx(want)
+    assert df["epsilon"].iloc[-1] < 0.99**5  # per step, it falls faster than per episode
+    # literal: Table 5.1 as printed, 0.99 ** episode
+    s = Store(tmp_path / "literal")
+    s.ensure_writable()
+    spec = resolve("maze8", "base", "smoke", None, "literal")
+    run_one(spec, 0, s, CPU)
+    lit = s.episodes(s.run_dir(spec, 0))
+    assert lit["epsilon"].tolist() == pytest.approx([0.99**k for k in range(6)])
 
 
 def test_same_seed_same_rows_twice(tmp_path):
