@@ -121,6 +121,11 @@ def threads_per_run(options: Options) -> int:
 # -- what runs in a worker ---------------------------------------------------------------
 
 
+def board_of(options: Options) -> str | None:
+    """The TensorBoard directory as an absolute path (workers may run elsewhere), or None."""
+    return str(Path(options.tensorboard).resolve()) if options.tensorboard else None
+
+
 def label_of(spec: RunSpec, seed: int) -> str:
     return f"{spec.env.id}/{spec.method} seed {seed}"
 
@@ -251,7 +256,7 @@ def _execute_inline(
             reporter = reporter_of(label_of(spec, seed))
             t0 = time.monotonic()
             try:
-                board = Path(options.tensorboard) if options.tensorboard else None
+                board = Path(options.tensorboard) if options.tensorboard else None  # cwd is ours
                 result = run_one(
                     spec, seed, results, dev, reporter, wait=options.wait, tensorboard=board
                 )
@@ -289,7 +294,7 @@ def _execute_pool(
     ctx = multiprocessing.get_context("spawn")
     queue, stop = ctx.Queue(), ctx.Event()
     threads = threads_per_run(options)
-    board = str(Path(options.tensorboard).resolve()) if options.tensorboard else None
+    board = board_of(options)
     started: dict[cf.Future[Any], tuple[RunSpec, int, float]] = {}
     with cf.ProcessPoolExecutor(
         max_workers=options.workers,

@@ -22,6 +22,7 @@ from practicecli.executors import (
     Done,
     Options,
     _run_in_worker,
+    board_of,
     cores,
     label_of,
     threads_per_run,
@@ -97,7 +98,7 @@ def execute(
         )
         threads = threads_per_run(options)
         # the workers write it: a shared file system on a multi-machine cluster
-        board = str(Path(options.tensorboard).resolve()) if options.tensorboard else None
+        board = board_of(options)
         refs: dict[Any, tuple[RunSpec, int, float]] = {}
         for spec, seed in jobs:
             args = (to_dict(spec), seed, str(root.resolve()), device, threads, options.wait)
