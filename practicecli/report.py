@@ -82,7 +82,8 @@ def per_seed(runs: analysis.MethodRuns, metric: Metric) -> np.ndarray:
 
 def convergence_level(runs: analysis.MethodRuns) -> float:
     """The dotted lines of Fig. 5.7: the mean over seeds of the convergence level."""
-    return float(np.nanmean(per_seed(runs, "convergence")))
+    levels = per_seed(runs, "convergence")
+    return float(np.nanmean(levels)) if np.isfinite(levels).any() else float("nan")
 
 
 # -- judging one comparison ----------------------------------------------------------------
