@@ -122,6 +122,28 @@ def test_difference_interval_of_medians_with_censored_seeds():
     assert 98.0 < shifted[2] < 100.0 < shifted[3] < 102.0
 
 
+def test_two_samples_that_mostly_never_reach_differ_by_a_finite_amount():
+    """'never' is a number above every time (stats.CENSORED), so two medians of 'never'
+    differ by 0, not by inf - inf = NaN: the interval is [<= 0, 0], an honest inconclusive."""
+    a = np.array([10.0, np.inf, np.inf, np.inf, np.inf])
+    b = np.array([np.inf] * 5)
+    _, _, lo, hi = difference_ci(a, b, "median")
+    assert np.isfinite(lo) and hi == 0.0 and lo <= 0.0
+    assert judge("less", lo, hi) == "inconclusive"
+
+
+def test_atari_windows_are_fractions_of_the_budget_not_of_how_far_a_run_got(results):
+    """A run stopped at half the 2,000,000-step budget: 100 games of 10,000 steps, 0 for
+    the first 25 games, then 8. "Early" is the first 25% of the budget (500,000 steps,
+    50 games: 25 of 0 and 25 of 8, mean 4), not 25% of the steps it made (25 games of 0)."""
+    for seed in SEEDS:
+        ret = np.where(np.arange(100) < 25, 0.0, 8.0)
+        write_run(results, "breakout", "base", seed, ret, np.full(100, 10_000))
+    spec = resolve("breakout", "base", "paper", None, "careful")
+    runs = report.analysis.load_method_runs(results, spec)
+    assert report.per_seed(runs, "early").tolist() == [4.0] * 5
+
+
 def test_combine():
     assert report.combine(["supported", "supported"]) == "supported"
     assert report.combine(["supported", "inconclusive"]) == "inconclusive"
