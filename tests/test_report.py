@@ -144,6 +144,47 @@ def test_atari_windows_are_fractions_of_the_budget_not_of_how_far_a_run_got(resu
     assert report.per_seed(runs, "early").tolist() == [4.0] * 5
 
 
+def test_the_statistic_is_the_median_for_times_and_the_mean_otherwise(results):
+    """Hand-made per-seed numbers: times 10, 11, 12, 13, 100 (median 12, mean 29.2)."""
+    maze(results, "maze8", "one-step", [10, 11, 12, 13, 100])
+    maze(results, "maze8", "base", [100, 101, 102, 103, 104])
+    r = report.readings.get("careful")
+    runs = {m: report.analysis.load_method_runs(results, resolve("maze8", m, "paper", None, r))
+            for m in ("one-step", "base")}  # fmt: skip
+    time = report.judge_comparison(
+        report.Comparison("maze8", "time", "one-step", "less", "base"), runs["one-step"],
+        runs["base"],
+    )  # fmt: skip
+    # switch at episode k (-100 before, +10 after): one -100 outweighs nine +10s, so the
+    # 10-episode mean first reaches 0 when the window holds ten +10s, at episode k + 10
+    # (1-based); the median seed switches at 12 (not the mean, 29.2) and at 102
+    assert (time.a, time.b) == (12 + 10, 102 + 10)
+    final = report.judge_comparison(
+        report.Comparison("maze8", "final", "one-step", "equal", "base"), runs["one-step"],
+        runs["base"],
+    )  # fmt: skip
+    assert final.a == final.b == 10.0  # every seed ends on +10: the mean, 10
+
+
+def test_a_comparison_is_described_with_its_statistic_interval_and_margin():
+    less = report.Judged(
+        report.Comparison("maze8", "time", "one-step", "less", "base"),
+        18.0, 108.0, -95.0, -85.5, 0.0, "supported",
+    )  # fmt: skip
+    assert report.describe(less) == (
+        "- maze8 time: one-step median 18.0, base 108; difference one-step - base 95% CI "
+        "[-95.0, -85.5] → less (one-step vs base): **supported**"
+    )
+    never = report.Judged(
+        report.Comparison("freeway", "final", "iterative", "equal", "one-step"),
+        3.0, 2.5, -report.stats.CENSORED, 1.0, 0.4, "inconclusive",
+    )  # fmt: skip
+    assert report.describe(never) == (
+        "- freeway final: iterative mean 3.0, one-step 2.5; difference iterative - one-step "
+        "95% CI [-never, 1.0], margin ±0.4 → equal (iterative vs one-step): **inconclusive**"
+    )
+
+
 def test_combine():
     assert report.combine(["supported", "supported"]) == "supported"
     assert report.combine(["supported", "inconclusive"]) == "inconclusive"
