@@ -18,6 +18,7 @@ nav:
   - Architecture: architecture.md
   - Extending: extending.md
   - Atari: atari.md
+  - Report of the banked evidence (quick): evidence/report.md
   - Dated pages:
       - Quick samples, 2026-12-15/16: results-2026-12-16.md
       - Quick report, 2026-12-16: quick/report.md
