@@ -3,7 +3,8 @@
     python benchmarks/layout_check.py
 
 - no module over 450 lines;
-- ``practicecli.engine`` imported only by the executors and the benchmarks;
+- ``practicecli.engine`` imported only by the runner (which the executors call) and
+  the benchmarks;
 - the run directory's file names spelled in one module (store.py);
 - layers (the table of docs/architecture.md): a module imports only modules of its own
   layer or above, never one below (imports inside functions count too).
@@ -20,7 +21,8 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parent.parent / "practicecli"
 ARCHITECTURE = PKG.parent / "docs" / "architecture.md"
 MAX_LINES = 450
-ENGINE_USERS = {"executors.py", "bench.py", "bench_memory.py", "bench_update.py", "engine.py"}
+# the engine runs only through the runner (which the executors call) and the benchmarks
+ENGINE_USERS = {"runner.py", "bench.py", "bench_memory.py", "bench_update.py", "engine.py"}
 # a run directory's file names as string literals (not methods such as read_manifest)
 NAMES = re.compile(r"[\"'](_checkpoint|_manifest|_snapshots|_steps\.parquet|episodes\.parquet)")
 
@@ -40,7 +42,11 @@ def imports(path: Path) -> set[str]:
     """The practicecli modules ``path`` imports (anywhere in it), dotted, without the prefix."""
     found: set[str] = set()
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("practicecli"):
+        if (
+            isinstance(node, ast.ImportFrom)
+            and node.module
+            and node.module.startswith("practicecli")
+        ):
             mod = node.module.removeprefix("practicecli").lstrip(".")
             if mod:
                 found.add(mod)
@@ -95,7 +101,7 @@ def main() -> None:
         + (", ".join(f"{f.relative_to(PKG)} ({n})" for f, n in long) or "none")
     )
     print(
-        "engine imported outside the executors and benchmarks: "
+        "engine imported outside the runner and benchmarks: "
         + (", ".join(str(f.relative_to(PKG)) for f in engine) or "none")
     )
     print(f"run-directory file names spelled in: {', '.join(spelled)}")

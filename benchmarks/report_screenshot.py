@@ -12,12 +12,12 @@ import json
 import sys
 from pathlib import Path
 
-from practicecli import browser, store
+from practicecli import browser, files
 
 
 def main(page: str, png: str, width: int = 1280, height: int = 900) -> None:
     shot = browser.screenshot(Path(page), width, height, element="verdicts")
-    store.write_bytes(Path(png), shot.png)
+    files.write_bytes(Path(png), shot.png)
     box = shot.layout["element"]
     facts = {
         "page": page,

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 from rich.console import Console
 
-from practicecli import analysis, stats, store
+from practicecli import analysis, files, stats, store
 from practicecli.errors import PracticeError
 from practicecli.experiments import Figure, file_name
 from practicecli.readings import Reading
@@ -74,7 +74,7 @@ def aggregate_figures(
             failed.append(fig.id)
             continue
         path = results.root / "aggregate" / f"{file_name(fig, reading)}.parquet"
-        store.write_frame(path, df)
+        files.write_frame(path, df)
         written.append(path)
     return written, failed
 

@@ -17,7 +17,7 @@ from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
 from practicecli.experiments import Figure
 from practicecli.readings import Reading
-from practicecli.store import Store
+from practicecli.store import RunDir, Store
 
 MAZE_THRESHOLD_WINDOW = 10  # episodes: the moving average that must reach the threshold
 ATARI_WINDOW = 100  # episodes: "mean reward of the last 100 episodes"
@@ -30,7 +30,7 @@ class MethodRuns:
     spec: RunSpec
     seeds: list[int]
     episodes: pd.DataFrame  # every training episode row of these seeds (kind train)
-    run_dirs: dict[int, str] = field(default_factory=dict)
+    run_dirs: dict[int, RunDir] = field(default_factory=dict)
     evals: pd.DataFrame = field(default_factory=pd.DataFrame)  # greedy rows (kind eval)
 
     @property
@@ -102,9 +102,11 @@ def load_method_runs(
         return None
     frames = []
     dirs = {}
-    for m in sorted(ms, key=lambda m: m["seed"]):
-        frames.append(results.episodes(m["dir"]))
-        dirs[int(m["seed"])] = m["dir"]
+    for m in sorted(ms, key=lambda m: m.seed):
+        assert m.dir is not None
+        run_dir = RunDir(m.dir)
+        frames.append(run_dir.episodes())
+        dirs[m.seed] = run_dir
     rows = pd.concat(frames, ignore_index=True)
     is_eval = rows["kind"] == "eval"
     return MethodRuns(

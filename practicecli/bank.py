@@ -20,7 +20,7 @@ from typing import Literal
 import pandas as pd
 import torch
 
-from practicecli import store
+from practicecli import files, store
 from practicecli.errors import RunFailure, UsageError
 
 SnapshotMode = Literal["conv", "all", "none"]
@@ -35,14 +35,14 @@ class CopyReport:
     unfinished: list[str]  # not done in the source: not copied
 
 
-def _finished(src: store.Store) -> list[Path]:
-    return [Path(m["dir"]) for m in src.manifests() if m.get("status") == "done"]
+def _finished(src: store.Store) -> list[store.RunDir]:
+    return [d for d in src.run_dirs() if d.is_done()]
 
 
-def _same_rows(a: Path, b: Path) -> bool:
+def _same_rows(a: store.RunDir, b: store.RunDir) -> bool:
     """Whether two runs' episode rows are identical (values and order)."""
-    x = pd.read_parquet(a / store.EPISODES)
-    y = pd.read_parquet(b / store.EPISODES)
+    x = pd.read_parquet(a.episodes_path)
+    y = pd.read_parquet(b.episodes_path)
     return list(x.columns) == list(y.columns) and x.equals(y)
 
 
@@ -68,33 +68,32 @@ def copy_runs(
     """
     if snapshots not in SNAPSHOT_MODES:
         raise UsageError(f"--snapshots {snapshots}: unknown (valid: {', '.join(SNAPSHOT_MODES)})")
-    todo: dict[str, Path] = {}
+    todo: dict[str, store.RunDir] = {}
     identical: list[str] = []
     unfinished: list[str] = []
     for src in sources:
         src.check_schema()
         done = _finished(src)
-        unfinished += [m["run_id"] for m in src.manifests() if m.get("status") != "done"]
+        unfinished += [m.run_id for m in src.manifests() if m.status != "done"]
         for run in done:
-            there = dest.runs / run.name
+            there = store.RunDir(dest.runs / run.name)
             if run.name in todo:
                 if not _same_rows(todo[run.name], run):
                     raise RunFailure(
-                        f"{run} and {todo[run.name]}: the same run with different rows; "
+                        f"{run.path} and {todo[run.name].path}: the same run with different rows; "
                         "import one of them"
                     )
                 continue
-            if there.exists():
-                m = dest.read_manifest(there)
-                if m is None or m.get("status") != "done":
+            if there.path.exists():
+                if not there.is_done():
                     raise RunFailure(
-                        f"{there} exists unfinished; finish it (`practice run`) or remove it "
-                        f"before copying {run}"
+                        f"{there.path} exists unfinished; finish it (`practice run`) or remove "
+                        f"it before copying {run.path}"
                     )
                 if not _same_rows(there, run):
                     raise RunFailure(
-                        f"{run} conflicts with {there}: the same run (config and seed) with "
-                        "different rows; nothing was copied"
+                        f"{run.path} conflicts with {there.path}: the same run (config and seed) "
+                        "with different rows; nothing was copied"
                     )
                 identical.append(run.name)
                 continue
@@ -102,16 +101,13 @@ def copy_runs(
     if todo:
         dest.ensure_writable()
     for name, run in todo.items():
-        tmp = dest.runs / f".copy-{name}"
-        shutil.rmtree(tmp, ignore_errors=True)  # left by a copy that was killed
-        for f in (store.EPISODES, store.STEPS, store.MANIFEST):
-            if (run / f).exists():
-                store.write_bytes(tmp / f, (run / f).read_bytes())
-        snap_dir = run / store.SNAPSHOTS
-        if snapshots != "none" and snap_dir.is_dir():
-            for snap in sorted(snap_dir.glob("*.pt")):
-                store.write_bytes(
-                    tmp / store.SNAPSHOTS / snap.name, _snapshot_bytes(snap, snapshots)
-                )
-        tmp.rename(dest.runs / name)
+        tmp = store.RunDir(dest.runs / f".copy-{name}")
+        shutil.rmtree(tmp.path, ignore_errors=True)  # left by a copy that was killed
+        for f in run.finished_files():
+            if f.exists():
+                files.write_bytes(tmp.path / f.name, f.read_bytes())
+        if snapshots != "none":
+            for snap in run.snapshots():
+                tmp.write_snapshot(snap.stem, _snapshot_bytes(snap, snapshots))
+        tmp.path.rename(dest.runs / name)
     return CopyReport(sorted(todo), sorted(identical), sorted(set(unfinished)))

@@ -65,7 +65,7 @@ def machine() -> dict[str, Any]:
 def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: float = 3.0) -> dict:
     """Fill a replay with ``capacity`` real preprocessed transitions (random actions),
     then time minibatch sampling. Resident memory is measured around the fill."""
-    from practicecli.engine import game_over, make_env
+    from practicecli.envs.registry import game_over, make_env
     from practicecli.profiles import resolve
     from practicecli.replay import ReplayMemory
 
@@ -127,9 +127,9 @@ def bench_replay(env_id: str, capacity: int, batch_size: int = 64, seconds: floa
 
 def _practice_steps(eng: Any, opt: torch.optim.Optimizer, n: int, rng: np.random.Generator) -> None:
     """``n`` practice updates of an engine (sample, loss, backward, Adam)."""
-    mem = eng.practice_memory
+    mem = eng.learner.practice_memory
     for _ in range(n):
-        loss = eng.practice_loss(mem.sample(eng.spec.practice.batch_size, rng))
+        loss = eng.learner.practice_loss(mem.sample(eng.spec.practice.batch_size, rng))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -172,8 +172,9 @@ def bench_practice(
         row: dict[str, Any] = {"bench": "practice", "env": env_id, "precision": precision}
         with tempfile.TemporaryDirectory() as tmp:
             eng = Engine(specs["taken"], 0, Path(tmp) / "run", device)
-            net, mem = eng.practice_net, eng.practice_memory
-            assert net is not None and mem is not None and eng.practice_opt is not None
+            learner = eng.learner
+            net, mem, popt = learner.practice_net, learner.practice_memory, learner.practice_opt
+            assert net is not None and mem is not None and popt is not None
             eng._collect(Collect(200))
             head = net.practice_head
             row["batch_size"] = eng.spec.practice.batch_size
@@ -182,9 +183,9 @@ def bench_practice(
             batch = mem.sample(eng.spec.practice.batch_size, np.random.default_rng(0))
             losses, grads = {}, {}
             for mode, spec in specs.items():  # same weights, same batch
-                eng.spec = spec
+                eng.spec = learner.spec = spec
                 net.zero_grad(set_to_none=True)
-                loss = eng.practice_loss(batch)
+                loss = learner.practice_loss(batch)
                 loss.backward()
                 losses[mode] = float(loss.detach())
                 grads[mode] = [
@@ -199,17 +200,17 @@ def bench_practice(
             lr = eng.spec.practice.lr
             modes = {
                 "plain": (specs["full"], torch.optim.Adam(net.parameters(), lr=lr)),
-                "full": (specs["full"], eng.practice_opt),
-                "taken": (specs["taken"], eng.practice_opt),
+                "full": (specs["full"], popt),
+                "taken": (specs["taken"], popt),
             }
             rates: dict[str, list[float]] = {m: [] for m in modes}
             rng = np.random.default_rng(0)
             for spec, opt in modes.values():  # warm-up (Adam's state, allocations)
-                eng.spec = spec
+                eng.spec = eng.learner.spec = spec
                 _practice_steps(eng, opt, 1, rng)
             for _ in range(rounds):
                 for mode, (spec, opt) in modes.items():
-                    eng.spec = spec
+                    eng.spec = eng.learner.spec = spec
                     t = _timed(lambda e=eng, o=opt, r=rng: _practice_steps(e, o, steps, r), device)
                     rates[mode].append(steps / t)
             for mode in modes:
@@ -299,20 +300,21 @@ def bench_throughput(
         eng = Engine(spec, 0, Path(tmp) / "run", device, clock)
         clock.engine = eng
         t0 = time.perf_counter()
-        result = eng.run()
+        eng.run()
+        result = eng.counters
         if device.type == "cuda":
             torch.cuda.synchronize()
         t1 = time.perf_counter()
     assert clock.t_mark is not None and clock.t_before is not None
-    after = result.env_steps - clock.step_at_mark
+    after = result.env_step - clock.step_at_mark
     return {
         "bench": "throughput",
         "env": env_id,
         "device": str(device),
         "precision": precision,
         "compiled": compile_ == "on",
-        "env_steps": result.env_steps,
-        "episodes": result.episodes,
+        "env_steps": result.env_step,
+        "episodes": result.episode,
         "learning_starts": spec.dqn.learning_starts,
         "first_update_at_step": clock.step_at_mark,
         "train_every": spec.dqn.train_every,
@@ -321,7 +323,7 @@ def bench_throughput(
         "sps_after_learning_starts": round(after / (t1 - clock.t_mark), 1),
         # from just before the first update (its compile included), as SB3's clock runs
         "sps_from_first_update": round((after + 1) / (t1 - clock.t_before), 1),
-        "sps_overall": round(result.env_steps / (t1 - t0), 1),
+        "sps_overall": round(result.env_step / (t1 - t0), 1),
         "first_update_s": round(clock.t_mark - clock.t_before, 4),
         "wall_s": round(t1 - t0, 1),
         "machine": machine(),

@@ -123,7 +123,7 @@ def bench_update(
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", device)
-        shape, n_actions, bs = eng.obs_shape, eng.num_actions, spec.dqn.batch_size
+        shape, n_actions, bs = eng.learner.obs_shape, eng.learner.num_actions, spec.dqn.batch_size
         batches = [
             Batch(
                 obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
@@ -138,10 +138,9 @@ def bench_update(
         if compiled:
             eager_spec = replace(spec, compile="off")
             variants["engine_eager"] = Engine(eager_spec, 0, Path(tmp) / "eager", device).dqn_update
-        variants["bare"] = _BareUpdate(spec, shape, eng.channels_first, n_actions, device, True)
-        variants["bare_nchw"] = _BareUpdate(
-            spec, shape, eng.channels_first, n_actions, device, False
-        )
+        first = eng.learner.channels_first
+        variants["bare"] = _BareUpdate(spec, shape, first, n_actions, device, True)
+        variants["bare_nchw"] = _BareUpdate(spec, shape, first, n_actions, device, False)
 
         def loop(fn: Any, n: int) -> None:
             for i in range(n):

@@ -8,7 +8,9 @@ second 7 GB), fsynced, its checksum written, and only then renamed into place. A
 at any moment leaves at least one complete, verifiable checkpoint. Reading one checks
 the checksum and the run's content hash before anything is used.
 
-This module knows files and state dicts; what goes into the state is the engine's.
+``Checkpointer`` decides when a run checkpoints (by wall time, when forced, on a
+signal) and resumes it from the newest verified file. This module knows files, state
+dicts and a run's few hooks (``Resumable``); what goes into the state is the engine's.
 """
 
 from __future__ import annotations
@@ -17,14 +19,13 @@ import contextlib
 import os
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 
-from practicecli import faults, store
-
-NAMES = (store.CHECKPOINT, store.CHECKPOINT_PREV)  # newest first: the order to try
+from practicecli import faults, files, interrupts, store
+from practicecli.errors import Interrupted
 
 
 def as_tensors(obj: Any) -> Any:
@@ -42,21 +43,21 @@ def _digest(path: Path) -> Path:
     return path.with_name(path.name + ".sha256")
 
 
-def write(run_dir: Path, state: dict[str, Any], attempt: int) -> dict[str, float]:
+def write(run_dir: store.RunDir, state: dict[str, Any], attempt: int) -> dict[str, float]:
     """Write ``state`` as the run's checkpoint, keeping the previous one; returns its
     size in bytes and the seconds it took. ``attempt`` numbers the checkpoints of this
     process (fault injection can cut one short)."""
     t0 = time.monotonic()
-    path = run_dir / store.CHECKPOINT
+    path, prev = run_dir.checkpoints()
     digest = _digest(path)
     if path.exists():  # keep the previous checkpoint until the new one is complete
-        os.replace(path, run_dir / store.CHECKPOINT_PREV)
+        os.replace(path, prev)
         if digest.exists():
-            os.replace(digest, _digest(run_dir / store.CHECKPOINT_PREV))
-    with store.atomic_path(path) as tmp:
+            os.replace(digest, _digest(prev))
+    with files.atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             torch.save(state, faults.checkpoint_file(fh, attempt))
-        store.write_text(digest, store.file_checksum(tmp) + "\n")
+        files.write_text(digest, files.file_checksum(tmp) + "\n")
     return {"bytes": path.stat().st_size, "seconds": round(time.monotonic() - t0, 3)}
 
 
@@ -68,7 +69,7 @@ def load(path: Path, config_hash: str) -> tuple[dict[str, Any] | None, str | Non
     digest = _digest(path)
     if not digest.exists():
         return None, "it has no checksum file"
-    if digest.read_text().strip() != store.file_checksum(path):
+    if digest.read_text().strip() != files.file_checksum(path):
         return None, "its checksum does not match (corrupt or truncated)"
     try:  # memory-mapped: the memories are copied into place, not loaded twice
         state: dict[str, Any] = torch.load(path, weights_only=False, mmap=True)
@@ -79,9 +80,79 @@ def load(path: Path, config_hash: str) -> tuple[dict[str, Any] | None, str | Non
     return state, None
 
 
-def remove(run_dir: Path) -> None:
+def remove(run_dir: store.RunDir) -> None:
     """A finished run keeps no checkpoint."""
-    for name in NAMES:
-        for p in (run_dir / name, _digest(run_dir / name)):
+    for path in run_dir.checkpoints():
+        for p in (path, _digest(path)):
             with contextlib.suppress(FileNotFoundError):
                 p.unlink()
+
+
+class Resumable(Protocol):
+    """What a ``Checkpointer`` needs of a run (the engine is one)."""
+
+    files: store.RunDir
+
+    def state_dict(self) -> dict[str, Any]: ...
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+    def position(self) -> tuple[int, ...]: ...
+    def where(self) -> str: ...
+    def check_finite(self) -> None: ...
+    def saved(self, status: str, error: str | None = None) -> None: ...
+
+
+class Checkpointer:
+    """When one run checkpoints, and its resume from the newest verified checkpoint."""
+
+    def __init__(
+        self, run: Resumable, config_hash: str, interval_s: float, note: Any = print
+    ) -> None:
+        self.run, self.config_hash, self.interval_s, self.note = run, config_hash, interval_s, note
+        self.last_time = time.monotonic()
+        self.last_position: tuple[int, ...] | None = None
+        self.written = 0  # checkpoints written in this process (for fault injection)
+        self.last: dict[str, float] = {}  # size and seconds of the latest one
+
+    def resume(self) -> bool:
+        """Load the newest usable checkpoint into the run; False if there is none."""
+        run = self.run
+        for path in run.files.checkpoints():
+            state, why = load(path, self.config_hash)
+            if why is not None:
+                self.note(f"warning: {path} not used: {why}")
+            if state is not None:
+                run.load_state_dict(state)
+                self.last_position = run.position()
+                self.note(f"resuming {run.files.name} from {path.name} at {run.where()}")
+                return True
+        return False
+
+    def checkpoint(self) -> None:
+        """Write the checkpoint (atomic, checksummed, the previous one kept), then the
+        rows and the manifest (``saved``). Never for a diverged run (``check_finite``),
+        and not twice at one position (a signal right after a phase end)."""
+        run = self.run
+        if run.position() == self.last_position:
+            return
+        run.check_finite()
+        self.written += 1
+        self.last = write(run.files, run.state_dict(), self.written)
+        run.saved("running")
+        self.last_time = time.monotonic()
+        self.last_position = run.position()
+
+    def safe_point(self, force: bool = False) -> None:
+        """Between two steps: stop on a signal, or checkpoint when the interval is up."""
+        signum = interrupts.pending()
+        if signum is not None:
+            self.checkpoint()
+            where = self.run.where()
+            self.run.saved("interrupted", f"{interrupts.name(signum)} at {where}")
+            at = f"{self.run.files.name} checkpointed at {where}"
+            raise Interrupted(
+                signum,
+                f"interrupted by {interrupts.name(signum)}: {at}; rerun the same command to resume",
+                checkpointed=at,
+            )
+        if force or time.monotonic() - self.last_time >= self.interval_s:
+            self.checkpoint()

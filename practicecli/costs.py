@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from practicecli import store
+from practicecli import files, store
 from practicecli.config import RunSpec
 from practicecli.methods import Collect, Practice, Train, build_schedule
 
@@ -65,14 +65,67 @@ def _value(entry: dict[str, Any] | None) -> float | None:
     return None if entry is None else float(entry["value"])
 
 
-def steps_per_episode(env: str, cap: int, table: dict[str, Any]) -> float:
-    """Mean RL env steps per episode measured for this env and cap; else the paper
-    cap's mean, capped at ``cap``; else the cap itself (every episode to the cap)."""
+def _episode_key(env: str, cap: int, reading: str) -> str:
+    return f"{env}@{cap}" if reading == "literal" else f"{env}@{cap}@{reading}"
+
+
+def steps_per_episode(env: str, cap: int, table: dict[str, Any], reading: str = "literal") -> float:
+    """Mean RL env steps per training episode for this env, episode cap and reading.
+
+    How long episodes are depends on the reading (a per-step ε leaves an untrained agent
+    greedy within a few hundred steps, so its early episodes run to the cap): measured
+    for this reading at this cap; else at another cap, as the same share of the cap;
+    else the literal reading's figure the same way; else the cap itself (every episode
+    to the cap, the most it can cost)."""
     known = table.get("steps_per_episode", {})
-    if f"{env}@{cap}" in known:
-        return float(known[f"{env}@{cap}"]["value"])
-    paper = known.get(f"{env}@500")
-    return min(float(cap), float(paper["value"])) if paper else float(cap)
+    for r in dict.fromkeys((reading, "literal")):
+        if _episode_key(env, cap, r) in known:
+            return float(known[_episode_key(env, cap, r)]["value"])
+        for other in (500, 150, 50):
+            entry = known.get(_episode_key(env, other, r))
+            if entry is not None:
+                return min(float(cap), float(entry["value"]) / other * cap)
+    return float(cap)
+
+
+def episode_lengths(results: store.Store) -> list[dict[str, Any]]:
+    """Mean RL env steps per training episode of the finished runs of a store, per
+    (env, episode cap, reading), for ``practice bench episodes``."""
+    groups: dict[tuple[str, int, str], list[tuple[int, int]]] = {}
+    for m in results.manifests():
+        if m.status != "done" or not m.spec:
+            continue
+        spec = m.run_spec()
+        if spec.schedule.budget_unit != "episodes":
+            continue
+        assert m.dir is not None
+        rows = store.RunDir(m.dir).episodes()
+        train = rows[rows["kind"] == "train"]
+        key = (m.env, spec.env.max_episode_steps, m.reading)
+        groups.setdefault(key, []).append((int(train["length"].sum()), len(train)))
+    out = []
+    for (env, cap, reading), runs in sorted(groups.items()):
+        steps, episodes = sum(s for s, _ in runs), sum(e for _, e in runs)
+        out.append({
+            "env": env, "cap": cap, "reading": reading, "runs": len(runs),
+            "steps": steps, "episodes": episodes, "steps_per_episode": round(steps / episodes, 1),
+        })  # fmt: skip
+    return out
+
+
+def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) -> None:
+    """Record measured episode lengths in a rates file, starting from the current rates."""
+    table = json.loads(path.read_text()) if path.exists() else rates()
+    known = table.setdefault("steps_per_episode", {})
+    for r in rows:
+        known[_episode_key(r["env"], r["cap"], r["reading"])] = {
+            "value": r["steps_per_episode"],
+            "machine": "-",
+            "date": time.strftime("%Y-%m-%d"),
+            "source": f"{r['steps']:,} steps / {r['episodes']:,} episodes of {r['runs']} "
+            f"finished runs in {source}",
+        }
+    files.write_json(path, table)
 
 
 def estimate_seconds(spec: RunSpec) -> float | None:
@@ -85,7 +138,7 @@ def estimate_seconds(spec: RunSpec) -> float | None:
     if step is None or practice is None:
         return None
     n = step_counts(spec)
-    rl = n.rl_episodes * steps_per_episode(env, spec.env.max_episode_steps, table)
+    rl = n.rl_episodes * steps_per_episode(env, spec.env.max_episode_steps, table, spec.reading)
     if n.rl_env_steps:
         starts = min(spec.dqn.learning_starts, n.rl_env_steps)
         rl += n.rl_env_steps - starts + starts / 20
@@ -118,4 +171,4 @@ def save_rate(path: Path, kind: str, env: str, seconds: float, machine: dict[str
         "date": machine.get("date", time.strftime("%Y-%m-%d")),
         "source": source,
     }
-    store.write_json(path, table)
+    files.write_json(path, table)

@@ -15,6 +15,7 @@ from scipy import stats as sps
 
 from practicecli import analysis, oracle, readings
 from practicecli import stats as st
+from practicecli.markdown import table as markdown_table
 from practicecli.profiles import resolve
 from practicecli.store import Store
 
@@ -76,7 +77,7 @@ def arm_result(
         tail = max(1, round(0.1 * len(d)))
         if reached and float(d["return"].to_numpy()[-tail:].mean()) < threshold:
             collapses += 1
-        steps = results.steps(runs.run_dirs[seed])
+        steps = runs.run_dirs[seed].steps()
         loss = steps[steps["kind"] == "rl"]["loss"].to_numpy(dtype=float)
         if len(loss):
             spikes += int(np.sum(loss > SPIKE * np.median(loss)))
@@ -108,20 +109,25 @@ def markdown(rows: list[ArmResult]) -> str:
     def fmt_time(t: float) -> str:
         return "never" if np.isinf(t) else f"{t:.0f}"
 
-    head = (
-        "| reading | method | seeds | end above 0 | episodes to 0, per seed | oracle floor "
-        "| collapses | TD-loss spikes | final return, per seed |"
-    )
-    lines = [head, "|" + " --- |" * 9]
-    for r in rows:
-        times = ", ".join(fmt_time(t) for t in r.times)
-        finals = ", ".join(f"{f:.0f}" for f in r.finals)
-        floor = "never" if r.oracle_floor is None else str(r.oracle_floor)
-        lines.append(
-            f"| `{r.arm.label}` | {r.arm.method} | {r.seeds} | **{r.learned}/{r.seeds}** | "
-            f"{times} | {floor} | {r.collapses} | {r.spikes} | {finals} |"
-        )
-    return "\n".join(lines) + "\n"
+    headers = [
+        "reading", "method", "seeds", "end above 0", "episodes to 0, per seed",
+        "oracle floor", "collapses", "TD-loss spikes", "final return, per seed",
+    ]  # fmt: skip
+    body = [
+        [
+            f"`{r.arm.label}`",
+            r.arm.method,
+            r.seeds,
+            f"**{r.learned}/{r.seeds}**",
+            ", ".join(fmt_time(t) for t in r.times),
+            "never" if r.oracle_floor is None else r.oracle_floor,
+            r.collapses,
+            r.spikes,
+            ", ".join(f"{f:.0f}" for f in r.finals),
+        ]
+        for r in rows
+    ]
+    return markdown_table(headers, body)
 
 
 def tables(results: Store, env: str = "maze8", profile: str = "quick") -> str:

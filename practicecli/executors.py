@@ -1,6 +1,6 @@
 """Where the runs of one command execute: here, in N local worker processes, or as Ray tasks.
 
-Every executor calls the same ``engine.run_one`` on the same (spec, seed) and the same
+Every executor calls the same ``runner.run_one`` on the same (spec, seed) and the same
 results store, so a run's rows do not depend on where it ran, only on its spec, its
 seed and the number of torch threads it computes with (the CPU kernels sum in a
 different order with a different thread count; ``Options.threads`` fixes it).
@@ -137,7 +137,7 @@ def _run_in_worker(
     import torch
 
     from practicecli.devices import resolve_device
-    from practicecli.engine import run_one
+    from practicecli.runner import run_one
     from practicecli.store import Store
 
     torch.set_num_threads(threads)
@@ -246,7 +246,7 @@ def _execute_inline(
     (every core if unset); a signal stops the run in progress at a checkpoint and no
     further run starts."""
     from practicecli.devices import resolve_device, torch_threads
-    from practicecli.engine import run_one
+    from practicecli.runner import run_one
     from practicecli.store import Store
 
     dev = resolve_device(device.split(":")[0] if device.startswith("cuda") else device)

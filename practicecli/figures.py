@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
-from practicecli import analysis, oracle, plots, stats, store
+from practicecli import analysis, files, markdown, oracle, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value
 from practicecli.envs import registry
 from practicecli.errors import PracticeError, RunFailure
@@ -37,7 +37,7 @@ def save(fig: MplFigure, figures_dir: Path, name: str) -> list[Path]:
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight")
         path = figures_dir / f"{name}.{ext}"
-        store.write_bytes(path, buf.getvalue())
+        files.write_bytes(path, buf.getvalue())
         out.append(path)
     plt.close(fig)
     return out
@@ -189,14 +189,15 @@ def draw_activations(
     axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=7)
     fig.suptitle(fig_def.title, fontsize=10)
     name = file_name(fig_def, reading)
-    files = save(fig, figures_dir, name)
+    saved = save(fig, figures_dir, name)
     md = [
         f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, reading "
         f"{one.spec.reading}, {len(one.seeds)} one-step seeds)",
         "",
-        "| seed | live filters | share with correlation >= 0.9 | dead in both |",
-        "| --- | --- | --- | --- |",
-        *[f"| {s.seed} | {64 - s.dead} | {s.share_same:.3f} | {s.dead} |" for s in pooled.seeds],
+        markdown.table(
+            ["seed", "live filters", "share with correlation >= 0.9", "dead in both"],
+            [[s.seed, 64 - s.dead, f"{s.share_same:.3f}", s.dead] for s in pooled.seeds],
+        ).rstrip(),
         "",
         f"Pooled: correlation median {np.median(corr):.3f} over {len(corr)} (seed, filter) "
         f"pairs. Reference (base DQN, conv-3 at initialisation vs after RL training): "
@@ -205,17 +206,18 @@ def draw_activations(
         f"Framed red (seed {first.seed}): "
         + ", ".join(f"filter {i} ({corr0[i]:.2f})" for i in framed),
         "",
-        "| layer | linear CKA, practice vs Q after RL | practice vs untrained |",
-        "| --- | --- | --- |",
-        *[f"| {k} | {v:.4f} | {first.cka_untrained[k]:.4f} |" for k, v in first.cka.items()],
+        markdown.table(
+            ["layer", "linear CKA, practice vs Q after RL", "practice vs untrained"],
+            [[k, f"{v:.4f}", f"{first.cka_untrained[k]:.4f}"] for k, v in first.cka.items()],
+        ).rstrip(),
         "",
         "For one-step the dense layer (fc) is never transferred, so its low similarity "
         "holds by construction.",
     ]
     md_path = figures_dir / f"{name}.md"
-    store.write_text(md_path, "\n".join(md) + "\n")
+    files.write_text(md_path, "\n".join(md) + "\n")
     used = {f"{panel.env}/one-step": len(one.seeds)}
-    return Drawn(fig_def.id, [*files, md_path], fr.profile, used)
+    return Drawn(fig_def.id, [*saved, md_path], fr.profile, used)
 
 
 def draw_reward(
@@ -372,19 +374,18 @@ def draw_table(
             ("Epsilon decay (env steps; base DQN)", format_value(base.dqn.epsilon.decay_steps)),
         )
     title = f"{fig_def.source}: {fig_def.title} (profile {used_profile}, reading {spec.reading})"
-    md = [f"# {title}", "", "| Hyperparameter | Value |", "| --- | --- |"]
-    md += [f"| {a} | {b} |" for a, b in rows]
+    md = [f"# {title}", "", markdown.table(["Hyperparameter", "Value"], rows).rstrip()]
     figures_dir.mkdir(parents=True, exist_ok=True)
     name = file_name(fig_def, reading)
     md_path = figures_dir / f"{name}.md"
-    store.write_text(md_path, "\n".join(md) + "\n")
+    files.write_text(md_path, "\n".join(md) + "\n")
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(rows) + 1))
     plots.plot_table(ax, rows, ("Hyperparameter", "Value"), title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
     plt.close(fig)
     png = figures_dir / f"{name}.png"
-    store.write_bytes(png, buf.getvalue())
+    files.write_bytes(png, buf.getvalue())
     return Drawn(fig_def.id, [md_path, png], used_profile, {})
 
 

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from practicecli import experiments, figures, readings, report, store
+from practicecli import experiments, figures, provenance, readings, report, store
 from practicecli.errors import PracticeError
 from practicecli.readings import Reading
 
@@ -134,22 +134,20 @@ def draw_embedded(
     )
 
 
-def inventory_rows(manifests: Sequence[dict[str, Any]]) -> list[list[str]]:
+def inventory_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
     """One row per (env, method, reading, profile): seeds, status, wall time, commits."""
-    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str, str, str], list[store.Manifest]] = {}
     for m in manifests:
-        key = (m.get("env", "?"), m.get("method", "?"), m.get("reading") or "literal",
-               m.get("profile", "?"))  # fmt: skip
-        groups.setdefault(key, []).append(m)
+        groups.setdefault((m.env, m.method, m.reading, m.profile), []).append(m)
     rows = []
     for (env, method, reading, profile), ms in sorted(groups.items()):
-        seeds = sorted(int(m.get("seed", -1)) for m in ms)
+        seeds = sorted(m.seed for m in ms)
         status: dict[str, int] = {}
         for m in ms:
-            status[m.get("status", "?")] = status.get(m.get("status", "?"), 0) + 1
-        walls = sorted(float(m.get("wall_s") or 0.0) for m in ms)
+            status[m.status] = status.get(m.status, 0) + 1
+        walls = sorted(float(m.wall_s or 0.0) for m in ms)
         wall = f"{_duration(walls[len(walls) // 2])} median, {_duration(sum(walls))} in all"
-        commits = sorted({(m.get("git_commit") or "unknown")[:7] for m in ms})
+        commits = sorted({(m.git_commit or "unknown")[:7] for m in ms})
         rows.append(
             [
                 html.escape(env),
@@ -173,15 +171,12 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def version_rows(manifests: Sequence[dict[str, Any]]) -> list[list[str]]:
+def version_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
     """Each distinct set of versions (and platform) the runs were made with, and how many."""
     counts: dict[tuple[tuple[str, str], ...], int] = {}
     for m in manifests:
-        v = m.get("versions") or {}
-        device = m.get("device") or "?"
-        threads = (m.get("arithmetic") or {}).get("torch_threads", m.get("torch_threads", "?"))
-        key = (*sorted((k, str(x)) for k, x in v.items()), ("device", str(device)),
-               ("torch threads", str(threads)))  # fmt: skip
+        key = (*sorted((k, str(x)) for k, x in m.versions.items()), ("device", m.device),
+               ("torch threads", str(m.threads)))  # fmt: skip
         counts[key] = counts.get(key, 0) + 1
     return [
         [str(n), "<br>".join(f"{html.escape(k)} {html.escape(x)}" for k, x in key)]
@@ -233,7 +228,7 @@ def render(
         "<header><h1>Does the thesis hold up?</h1>",
         "<p class=\"lead\">Kancharla (2019), &ldquo;'Practice' for Enhancing the Performance "
         "of a Deep Reinforcement Learning Agent&rdquo;, checked by practicecli "
-        f"{html.escape(store.versions().get('practicecli', ''))} on "
+        f"{html.escape(provenance.versions().get('practicecli', ''))} on "
         f"{html.escape(str(len(manifests)))} runs in <code>{html.escape(str(results.root))}"
         "</code>.</p></header>",
         summary,
@@ -250,7 +245,7 @@ def render(
         _table(
             "Readings",
             ["reading", "overrides", "role"],
-            reading_rows([str(m.get("reading") or "literal") for m in manifests], r),
+            reading_rows([m.reading for m in manifests], r),
         ),
         "</section>",
         '<section id="runs"><h2>Run inventory</h2>',

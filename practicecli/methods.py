@@ -72,14 +72,26 @@ def describe(phase: Phase) -> str:
     return f"train {phase.amount} {phase.unit.replace('_', ' ')}"
 
 
+def size(phase: Phase) -> tuple[int, str]:
+    """How much a phase does, in its unit: (transitions, "steps"), (gradient steps,
+    "updates"), (episodes or env steps of RL); (0, "") for a transfer or a freeze."""
+    if isinstance(phase, Collect):
+        return phase.transitions, "steps"
+    if isinstance(phase, Practice):
+        return phase.grad_steps, "updates"
+    if isinstance(phase, Train):
+        return phase.amount, "episodes" if phase.unit == "episodes" else "steps"
+    return 0, ""
+
+
 def describe_position(schedule: list[Phase], phase: int, progress: int) -> str:
     """Where a run stands: ``phase 3/5 (practice 300 steps (practice memory)), 120/300``."""
     n = len(schedule)
     if phase >= n:
         return f"the end of its {n} phases"
     p = schedule[phase]
-    total = {Collect: "transitions", Practice: "grad_steps", Train: "amount"}.get(type(p))
-    done = f", {progress}/{getattr(p, total)}" if total else ""
+    total, unit = size(p)
+    done = f", {progress}/{total}" if unit else ""
     return f"phase {phase + 1}/{n} ({describe(p)}){done}"
 
 

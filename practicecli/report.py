@@ -364,9 +364,16 @@ def _activation_claim(
         verdicts.append(f"{panel.env}: {verdict}")
     if not verdicts:
         return Outcome(lines, "inconclusive", "no runs for either figure")
+    return Outcome(
+        lines, claim7_combined(verdicts, seeds, prof), f"profile {prof}, reading {reading.name}"
+    )
+
+
+def claim7_combined(verdicts: Sequence[str], seeds: set[int], profile: str) -> str:
+    """Claim 7's verdict over its figures (fig6.1 maze, fig6.2 Atari): one verdict per
+    figure judged, made inconclusive where only one of the two could be judged."""
     partial = ["one of the two figures only"] if len(verdicts) < 2 else []
-    verdict = _caveated("; ".join(verdicts), seeds, prof, partial)
-    return Outcome(lines, verdict, f"profile {prof}, reading {reading.name}")
+    return _caveated("; ".join(verdicts), seeds, profile, partial)
 
 
 def assess(

@@ -20,7 +20,6 @@ compared with filter i of the other:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -130,12 +129,12 @@ def _features(weights: dict[str, Any] | None, x: Any, seed: int) -> dict[str, np
     return feats
 
 
-def _load(run_dir: str | Path, name: str) -> dict[str, Any]:
+def _load(run_dir: store.RunDir, name: str) -> dict[str, Any]:
     import torch
 
-    path = Path(run_dir) / store.SNAPSHOTS / f"{name}.pt"
+    path = run_dir.snapshot_path(name)
     if not path.exists():
-        raise RunFailure(f"{run_dir}: snapshot {path.name} is missing (rerun the run)")
+        raise RunFailure(f"{run_dir.path}: snapshot {path.name} is missing (rerun the run)")
     snap: dict[str, Any] = torch.load(path, weights_only=False)
     return snap
 
@@ -170,11 +169,11 @@ class SeedSimilarity:
         return float(np.mean(live >= SAME_CORR)) if len(live) else float("nan")
 
 
-def seed_similarity(run_dir: str | Path, spec: RunSpec, seed: int) -> SeedSimilarity:
+def seed_similarity(run_dir: store.RunDir, spec: RunSpec, seed: int) -> SeedSimilarity:
     first = _load(run_dir, "after_initial_practice")
     final = _load(run_dir, "final")
     if "practice" not in first:
-        raise RunFailure(f"{run_dir}: no practice network in the snapshot (a base run?)")
+        raise RunFailure(f"{run_dir.path}: no practice network in the snapshot (a base run?)")
     states = states_of(spec, seed)
     x = _input(states, spec)
     nets = {
@@ -201,7 +200,7 @@ def seed_similarity(run_dir: str | Path, spec: RunSpec, seed: int) -> SeedSimila
     )
 
 
-def reference_correlation(run_dir: str | Path, spec: RunSpec, seed: int) -> np.ndarray:
+def reference_correlation(run_dir: store.RunDir, spec: RunSpec, seed: int) -> np.ndarray:
     """Base DQN: conv-3 at initialisation against after RL training (how much RL training
     moves conv-3 when nothing was practised), per filter, NaN for dead in both."""
     x = _input(states_of(spec, seed), spec)

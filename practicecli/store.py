@@ -1,47 +1,42 @@
-"""The results store: the one module that reads and writes run files.
+"""The results store: the one module that knows what a run directory holds.
 
 Layout under ``<results-dir>``::
 
     store.json                       schema version of the store
-    runs/<run id>/episodes.parquet   per-episode rows (SPEC.md's contract)
+    runs/<run id>/episodes.parquet   per-episode rows (EPISODE_SCHEMA)
     runs/<run id>/_manifest.json     resolved spec, versions, git commit, status, timings
-    runs/<run id>/_steps.parquet     step-level logs (ε, losses)
-    runs/<run id>/_checkpoint.pt     everything needed to continue the run
+    runs/<run id>/_steps.parquet     step-level logs (ε, losses; STEP_SCHEMA)
+    runs/<run id>/_checkpoint.pt     everything needed to continue the run (and .prev)
     runs/<run id>/_snapshots/*.pt    torso weights at phase ends (activation figures)
     runs/<run id>/_lock              held (flock) by the process running it: pid, host
 
 pyarrow's dataset discovery skips names starting with ``_`` or ``.``, so
 ``pandas.read_parquet("<results-dir>/runs")`` reads exactly the episode rows of
-every run. Every file is written to a temporary ``.name`` first, fsynced, then
-renamed into place, so a crash leaves either the old file or the new one.
+every run. ``RunDir`` owns every path of a run and every read and write of its files
+(written atomically, ``files.py``); ``Manifest`` is the typed ``_manifest.json``;
+``Store`` is a directory of runs.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
-import hashlib
-import io
+import dataclasses
 import json
 import os
-import platform
 import socket
-import subprocess
-import time
-from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
+from practicecli import files, provenance
 from practicecli.config import RunSpec, from_dict
 from practicecli.errors import RunFailure, UsageError
 
 SCHEMA_VERSION = 1
 
-# The files of a run directory.
+# The files of a run directory: spelled here and nowhere else.
 EPISODES = "episodes.parquet"
 STEPS = "_steps.parquet"
 MANIFEST = "_manifest.json"
@@ -85,8 +80,183 @@ def run_id(spec: RunSpec, seed: int) -> str:
     return f"{spec.env.id}-{spec.method}-{spec.config_hash}-s{seed}"
 
 
+REQUIRED = ("run_id", "env", "method", "config_hash", "seed", "status")  # Manifest's
+
+
+@dataclass
+class Manifest:
+    """A run's ``_manifest.json``: what the run is, how far it got, what it ran on.
+
+    Written by the engine at every checkpoint and at the end; ``dir`` is where it was
+    read from (not written). Manifests written before a field existed read with its
+    default (``reading`` literal); keys this version does not know are kept in ``extra``.
+    """
+
+    run_id: str
+    env: str
+    method: str
+    config_hash: str
+    seed: int
+    status: str  # running, interrupted, failed, done
+    spec: dict[str, Any] = field(default_factory=dict)  # the resolved RunSpec (config.to_dict)
+    counters: dict[str, Any] = field(default_factory=dict)  # engine.Counters
+    profile: str = "?"
+    reading: str = "literal"
+    error: str | None = None  # failed: why; interrupted: by which signal, where
+    schedule: list[str] = field(default_factory=list)  # the phases, in words
+    device: str = "?"
+    torch_threads: int | None = None  # of the process that wrote this manifest
+    arithmetic: dict[str, Any] | None = None  # threads and compile, as the run started
+    versions: dict[str, str] = field(default_factory=dict)
+    git_commit: str | None = None
+    wall_s: float = 0.0  # seconds of wall time over every session of the run
+    last_checkpoint: dict[str, float] = field(default_factory=dict)  # bytes, seconds
+    updated: str | None = None
+    schema_version: int = SCHEMA_VERSION
+    extra: dict[str, Any] = field(default_factory=dict, repr=False)
+    dir: Path | None = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any], where: Path | None = None) -> Manifest:
+        names = {f.name for f in dataclasses.fields(cls)} - {"extra", "dir"}
+        known = {k: v for k, v in obj.items() if k in names}
+        missing = [k for k in REQUIRED if k not in known]
+        if missing:
+            where_ = f"{where / MANIFEST}" if where is not None else "manifest"
+            raise RunFailure(f"{where_}: corrupt manifest (no {', '.join(missing)})")
+        if known.get("reading") is None:
+            known.pop("reading", None)
+        extra = {k: v for k, v in obj.items() if k not in names}
+        return cls(**known, extra=extra, dir=where)
+
+    def to_json(self) -> dict[str, Any]:
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out.pop("dir")
+        return out | out.pop("extra")
+
+    def run_spec(self) -> RunSpec:
+        return from_dict(self.spec)
+
+    @property
+    def episodes(self) -> int:
+        return int(self.counters.get("episode", 0))
+
+    @property
+    def threads(self) -> Any:
+        """The torch threads the run computes with (as it started), or '?'."""
+        return (self.arithmetic or {}).get("torch_threads", self.torch_threads or "?")
+
+
+class RunDir:
+    """One run's directory: every path in it and every read and write of its files."""
+
+    def __init__(self, path: str | Path | RunDir) -> None:
+        self.path: Path = path.path if isinstance(path, RunDir) else Path(path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, RunDir) and other.path == self.path
+
+    def __hash__(self) -> int:
+        return hash(self.path)
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    # -- paths ----------------------------------------------------------------------
+    @property
+    def episodes_path(self) -> Path:
+        return self.path / EPISODES
+
+    @property
+    def steps_path(self) -> Path:
+        return self.path / STEPS
+
+    @property
+    def manifest_path(self) -> Path:
+        return self.path / MANIFEST
+
+    @property
+    def snapshots_dir(self) -> Path:
+        return self.path / SNAPSHOTS
+
+    def snapshot_path(self, name: str) -> Path:
+        return self.snapshots_dir / f"{name}.pt"
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.path / CHECKPOINT
+
+    @property
+    def checkpoint_prev(self) -> Path:
+        return self.path / CHECKPOINT_PREV
+
+    def checkpoints(self) -> tuple[Path, Path]:
+        """The checkpoint files, newest first: the order to try them in."""
+        return self.checkpoint, self.checkpoint_prev
+
+    def finished_files(self) -> list[Path]:
+        """What a finished run keeps (export copies these and the snapshots)."""
+        return [self.episodes_path, self.steps_path, self.manifest_path]
+
+    def lock(self) -> RunLock:
+        return RunLock(self.path)
+
+    # -- reads ----------------------------------------------------------------------
+    def manifest(self) -> Manifest | None:
+        if not self.manifest_path.exists():
+            return None
+        try:
+            obj = json.loads(self.manifest_path.read_text())
+        except json.JSONDecodeError:
+            raise RunFailure(f"{self.manifest_path}: corrupt manifest (not valid JSON)") from None
+        return Manifest.from_json(obj, self.path)
+
+    def is_done(self) -> bool:
+        m = self.manifest()
+        return m is not None and m.status == "done"
+
+    def has_rows(self) -> bool:
+        return self.episodes_path.exists()
+
+    def episodes(self) -> pd.DataFrame:
+        """Every episode row of the run, training and evaluation (column ``kind``)."""
+        df = files.read_parquet(self.episodes_path)
+        # Rows written before readings and evaluation existed: literal, training.
+        if "reading" not in df.columns:
+            df["reading"] = "literal"
+        if "kind" not in df.columns:
+            df["kind"] = "train"
+        return df
+
+    def steps(self) -> pd.DataFrame:
+        if not self.steps_path.exists():
+            return pd.DataFrame(columns=STEP_SCHEMA.names)
+        return files.read_parquet(self.steps_path)
+
+    def snapshots(self) -> list[Path]:
+        return sorted(self.snapshots_dir.glob("*.pt")) if self.snapshots_dir.is_dir() else []
+
+    # -- writes ---------------------------------------------------------------------
+    def write_manifest(self, manifest: Manifest) -> None:
+        files.write_json(self.manifest_path, manifest.to_json())
+
+    def write_rows(self, rows: list[dict[str, Any]], step_rows: list[dict[str, Any]]) -> None:
+        files.write_table(self.episodes_path, rows, EPISODE_SCHEMA)
+        files.write_table(self.steps_path, step_rows, STEP_SCHEMA)
+
+    def write_snapshot(self, name: str, data: bytes) -> None:
+        files.write_bytes(self.snapshot_path(name), data)
+
+    def remove_partial_files(self) -> list[Path]:
+        return files.remove_partial_files(self.path)
+
+
 class Store:
-    """A results directory."""
+    """A results directory: runs/<run id>/ per run."""
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
@@ -109,7 +279,7 @@ class Store:
         if meta.exists():
             self.check_schema()
         else:
-            write_json(meta, {"schema_version": SCHEMA_VERSION, "tool": "practicecli"})
+            files.write_json(meta, {"schema_version": SCHEMA_VERSION, "tool": "practicecli"})
 
     def check_schema(self) -> None:
         meta = self.root / "store.json"
@@ -125,125 +295,33 @@ class Store:
                 f"this version reads up to {SCHEMA_VERSION}); upgrade practicecli"
             )
 
-    # -- paths ----------------------------------------------------------------------
-    def run_dir(self, spec: RunSpec, seed: int) -> Path:
-        return self.runs / run_id(spec, seed)
+    # -- runs -----------------------------------------------------------------------
+    def run_dir(self, spec: RunSpec, seed: int) -> RunDir:
+        return RunDir(self.runs / run_id(spec, seed))
 
-    # -- manifests ------------------------------------------------------------------
-    def read_manifest(self, run_dir: Path) -> dict[str, Any] | None:
-        path = run_dir / MANIFEST
-        if not path.exists():
-            return None
-        try:
-            return json.loads(path.read_text())  # type: ignore[no-any-return]
-        except json.JSONDecodeError:
-            raise RunFailure(f"{path}: corrupt manifest (not valid JSON)") from None
-
-    def manifests(self) -> list[dict[str, Any]]:
-        """Every run's manifest, with its directory under key ``dir``."""
-        out: list[dict[str, Any]] = []
+    def run_dirs(self) -> list[RunDir]:
+        """Every run directory, by name."""
         if not self.runs.is_dir():
-            return out
-        for d in sorted(self.runs.iterdir()):
-            if d.is_dir() and not d.name.startswith((".", "_")):
-                m = self.read_manifest(d)
-                if m is not None:
-                    m["dir"] = str(d)
-                    out.append(m)
-        return out
+            return []
+        return [
+            RunDir(d)
+            for d in sorted(self.runs.iterdir())
+            if d.is_dir() and not d.name.startswith((".", "_"))
+        ]
+
+    def manifests(self) -> list[Manifest]:
+        """Every run's manifest (``Manifest.dir`` says where), by run directory name."""
+        return [m for d in self.run_dirs() if (m := d.manifest()) is not None]
 
     def find_runs(
         self, spec: RunSpec, seeds: list[int] | None = None, status: str = "done"
-    ) -> list[dict[str, Any]]:
+    ) -> list[Manifest]:
         want = spec.config_hash
-        out = []
-        for m in self.manifests():
-            if m.get("config_hash") != want or m.get("status") != status:
-                continue
-            if seeds is not None and m.get("seed") not in seeds:
-                continue
-            out.append(m)
-        return out
-
-    def run_states(self) -> list[dict[str, Any]]:
-        """What every run directory holds, for ``practice status``: done, running (and
-        who holds it), interrupted (by which signal, or killed) and where it resumes,
-        or failed with its error."""
-        from practicecli.methods import build_schedule, describe_position
-
-        out: list[dict[str, Any]] = []
-        if not self.runs.is_dir():
-            return out
-        for d in sorted(p for p in self.runs.iterdir() if p.is_dir()):
-            if d.name.startswith((".", "_")):
-                continue
-            row: dict[str, Any] = {"run": d.name, "episodes": None, "updated": None}
-            holder = RunLock(d).holder()
-            try:
-                m = self.read_manifest(d)
-            except RunFailure as exc:
-                out.append(row | {"state": "corrupt", "detail": str(exc)})
-                continue
-            where = ""
-            if m is not None:
-                c = m.get("counters", {})
-                row |= {"episodes": c.get("episode"), "updated": m.get("updated")}
-                row |= {k: m.get(k) for k in ("env", "method", "seed", "profile")}
-                try:
-                    where = describe_position(
-                        build_schedule(spec_of(m)), c.get("phase", 0), c.get("phase_progress", 0)
-                    )
-                except (KeyError, TypeError, ValueError):
-                    where = f"phase {c.get('phase', '?')}"
-                ckpt = m.get("last_checkpoint") or {}
-                if ckpt and (d / CHECKPOINT).exists():
-                    row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
-            status = None if m is None else m.get("status")
-            if holder is not None:
-                saved = f"saved at {where}" if m is not None else "nothing saved yet"
-                state, detail = "running", f"{describe_holder(holder)}; {saved}"
-            elif m is None:
-                state, detail = "started", "killed before anything was saved; reruns from scratch"
-            elif status == "done":
-                state, detail = "done", f"{m.get('wall_s', 0):.0f} s of wall time"
-            elif status == "failed":
-                state, detail = "failed", str(m.get("error"))
-            elif status == "interrupted":
-                state, detail = "interrupted", f"by {m.get('error')}; resumes there"
-            else:  # "running" in the manifest, but nobody holds the lock: killed
-                state, detail = "interrupted", f"process gone (killed?); resumes from {where}"
-            out.append(row | {"state": state, "detail": detail})
-        return out
-
-    # -- episode rows ----------------------------------------------------------------
-    def episodes(self, run_dir: str | Path) -> pd.DataFrame:
-        """Every episode row of a run, training and evaluation (column ``kind``)."""
-        df = read_parquet(Path(run_dir) / EPISODES)
-        # Rows written before readings and evaluation existed: literal, training.
-        if "reading" not in df.columns:
-            df["reading"] = "literal"
-        if "kind" not in df.columns:
-            df["kind"] = "train"
-        return df
-
-    def steps(self, run_dir: str | Path) -> pd.DataFrame:
-        path = Path(run_dir) / STEPS
-        if not path.exists():
-            return pd.DataFrame(columns=STEP_SCHEMA.names)
-        return read_parquet(path)
-
-
-def read_parquet(path: Path) -> pd.DataFrame:
-    try:
-        return pq.read_table(path).to_pandas()
-    except FileNotFoundError:
-        raise RunFailure(f"{path}: missing") from None
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise RunFailure(f"{path}: corrupt parquet file ({str(exc).splitlines()[0]})") from None
-
-
-def spec_of(manifest: dict[str, Any]) -> RunSpec:
-    return from_dict(manifest["spec"])
+        return [
+            m
+            for m in self.manifests()
+            if m.config_hash == want and m.status == status and (seeds is None or m.seed in seeds)
+        ]
 
 
 # -- locks ---------------------------------------------------------------------------
@@ -273,7 +351,7 @@ class RunLock:
             return False
         fh.seek(0)
         fh.truncate()
-        holder = {"pid": os.getpid(), "host": socket.gethostname(), "since": _now()}
+        holder = {"pid": os.getpid(), "host": socket.gethostname(), "since": provenance.now()}
         fh.write(json.dumps(holder) + "\n")
         fh.flush()
         self._fh = fh
@@ -309,117 +387,3 @@ class RunLock:
 def describe_holder(holder: dict[str, Any]) -> str:
     pid, host, since = (holder.get(k, "?") for k in ("pid", "host", "since"))
     return f"pid {pid} on {host} since {since}"
-
-
-def remove_partial_files(run_dir: Path) -> list[Path]:
-    """Temporary files of writes a kill interrupted (their holder is gone)."""
-    gone = []
-    for tmp in run_dir.glob(".*.tmp*"):
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-            gone.append(tmp)
-    return gone
-
-
-def _now() -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
-
-
-# -- atomic writes -------------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary ``.name`` beside ``path``; fsync and rename it on success."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        with contextlib.suppress(OSError):
-            fd = os.open(path.parent, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-
-
-def write_bytes(path: Path, data: bytes) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-
-
-def write_json(path: Path, obj: Any) -> None:
-    write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n").encode())
-
-
-def write_table(path: Path, rows: list[dict[str, Any]], schema: pa.Schema) -> None:
-    table = pa.Table.from_pylist(rows, schema=schema)
-    buf = io.BytesIO()
-    pq.write_table(table, buf)
-    write_bytes(path, buf.getvalue())
-
-
-def write_frame(path: Path, df: pd.DataFrame) -> None:
-    buf = io.BytesIO()
-    df.to_parquet(buf, index=False)
-    write_bytes(path, buf.getvalue())
-
-
-def write_text(path: Path, text: str) -> None:
-    write_bytes(path, text.encode())
-
-
-def checksum(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def file_checksum(path: Path, chunk: int = 1 << 24) -> str:
-    """sha256 of a file, read in 16 MB chunks (Atari checkpoints are gigabytes)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(chunk):
-            h.update(block)
-    return h.hexdigest()
-
-
-# -- provenance ------------------------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str | None:
-    """The commit of the code this process runs: read once, at the first manifest a
-    process writes (asking again later would name whatever the checkout has moved to
-    since, while the process keeps running the code it imported)."""
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
-
-
-def versions() -> dict[str, str]:
-    import gymnasium
-    import numpy
-    import torch
-
-    from practicecli import __version__
-
-    return {
-        "practicecli": __version__,
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "numpy": numpy.__version__,
-        "gymnasium": gymnasium.__version__,
-        "pandas": pd.__version__,
-        "pyarrow": pa.__version__,
-        "platform": platform.platform(),
-    }

@@ -120,18 +120,14 @@ def export(results: store.Store, to: Path) -> list[tuple[str, str]]:
     that already holds events is left alone (``skipped``), so nothing is written twice."""
     writer_class("export tensorboard")
     out = []
-    for m in sorted(results.manifests(), key=lambda m: str(m.get("run_id"))):
-        run_dir = Path(m["dir"])
-        name = run_name(
-            m["env"], m["method"], m.get("reading") or "literal", m.get("profile", "?"),
-            int(m["seed"]), m.get("config_hash", ""),
-        )  # fmt: skip
+    for m in sorted(results.manifests(), key=lambda m: m.run_id):
+        run_dir = store.RunDir(m.dir or results.runs / m.run_id)
+        name = run_name(m.env, m.method, m.reading, m.profile, m.seed, m.config_hash)
         target = to / name
         if has_events(target):
             out.append((name, "skipped (events already there)"))
             continue
-        rows = results.episodes(run_dir)
-        steps = results.steps(run_dir)
+        rows, steps = run_dir.episodes(), run_dir.steps()
         scalars = RunScalars(target)
         try:
             for row in rows.to_dict("records"):
@@ -139,10 +135,10 @@ def export(results: store.Store, to: Path) -> list[tuple[str, str]]:
             for s in steps.to_dict("records"):
                 scalars.loss(s)
             train = rows[rows["kind"] == "train"] if "kind" in rows else rows
-            wall = float(((m.get("counters") or {}).get("phase_wall_s") or {}).get("train", 0))
+            wall = float((m.counters.get("phase_wall_s") or {}).get("train", 0))
             if len(train) and wall > 0:
                 scalars.rate(float(train["env_step"].max()) / wall, int(train["episode"].max()))
         finally:
             scalars.close()
-        out.append((name, f"{len(rows)} episodes, {len(steps)} loss points ({m.get('status')})"))
+        out.append((name, f"{len(rows)} episodes, {len(steps)} loss points ({m.status})"))
     return out

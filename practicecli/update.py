@@ -37,6 +37,31 @@ def compile_wanted(spec: RunSpec) -> bool:
     return steps >= COMPILE_AUTO_MIN_STEPS
 
 
+def arithmetic(threads: int, compiled: bool) -> dict[str, Any]:
+    """What a run computes with, fixed when it starts and kept through every resume:
+    rows depend on the torch thread count (the CPU kernels' summation order) and on
+    compiled against eager arithmetic."""
+    return {"torch_threads": threads, "compile": compiled}
+
+
+def arithmetic_notes(started: dict[str, Any], spec: RunSpec, run: str) -> list[str]:
+    """What a resume keeps that this process would have chosen differently."""
+    notes = []
+    threads, now = int(started["torch_threads"]), torch.get_num_threads()
+    if threads != now:
+        notes.append(
+            f"{run}: resumes with the {threads} torch thread(s) it started with, not {now} "
+            "(rows depend on the thread count)"
+        )
+    compiled = bool(started["compile"])
+    if compiled != compile_wanted(spec):
+        notes.append(
+            f"{run}: resumes with the DQN update {'compiled' if compiled else 'eager'} as it "
+            f"started (compile={spec.compile})"
+        )
+    return notes
+
+
 class Tensors:
     """numpy uint8 observations -> device tensors; bf16 autocast under --precision bf16."""
 

@@ -113,18 +113,18 @@ def test_iterative_and_shared_schedules_with_table_5_2():
 def test_practice_target_on_stacks(tmp_path, target):
     spec = resolve("breakout", "one-step", "smoke", {"practice.target": target})
     eng = Engine(spec, 0, tmp_path / "run", torch.device("cpu"))
-    assert eng.practice_net is not None and eng.practice_memory is not None
+    assert eng.learner.practice_net is not None and eng.learner.practice_memory is not None
     channels = 4 if target == "stack" else 1
-    assert eng.practice_net.practice_head.state_shape == (channels, 84, 84)
+    assert eng.learner.practice_net.practice_head.state_shape == (channels, 84, 84)
     eng._collect(Collect(120))
-    batch = eng.practice_memory.sample(8, np.random.default_rng(0))
+    batch = eng.learner.practice_memory.sample(8, np.random.default_rng(0))
     x = torch.from_numpy(batch.obs).float() / 255
     delta = (batch.next_obs.astype(np.float32) - batch.obs.astype(np.float32)) / 255
     delta = torch.from_numpy(delta[:, -channels:])
     with torch.no_grad():
-        full = eng.practice_net(x)[torch.arange(8), torch.from_numpy(batch.actions)]
+        full = eng.learner.practice_net(x)[torch.arange(8), torch.from_numpy(batch.actions)]
         expected = ((full - delta) ** 2).mean()
-        got = eng.practice_loss(batch)
+        got = eng.learner.practice_loss(batch)
     assert torch.allclose(got, expected, rtol=1e-5, atol=1e-7)
 
 
@@ -192,7 +192,7 @@ def test_plateau_early_stopping_rule(tmp_path):
 
     def game(ret, steps=100):
         c.env_step += steps
-        eng.rows.append({"return": ret})
+        eng.records.rows.append({"return": ret})
         return eng._should_stop_early()
 
     assert not any(game(0.0) for _ in range(99))  # fewer than 100 games: never
@@ -203,6 +203,6 @@ def test_plateau_early_stopping_rule(tmp_path):
     assert game(1.0)
     assert c.env_step - c.best_mean_step == 1_000
     off = Engine(resolve("breakout", "base", "smoke"), 0, tmp_path / "off", torch.device("cpu"))
-    off.rows = [{"return": 0.0}] * 200
+    off.records.rows = [{"return": 0.0}] * 200
     off.counters.env_step = 10**6
     assert not off._should_stop_early()  # the default: equal budgets, no early stop

@@ -10,9 +10,9 @@ import torch
 
 from practicecli import costs
 from practicecli.config import ENVS, METHODS, PROFILES
-from practicecli.engine import run_one
 from practicecli.methods import Collect, Practice, Train, build_schedule
 from practicecli.profiles import resolve
+from practicecli.runner import run_one
 from practicecli.store import Store
 
 
@@ -59,7 +59,9 @@ def test_step_counts_equal_what_the_engine_did(tmp_path):
     for method in METHODS:
         spec = resolve("maze8", method, "smoke")
         run_one(spec, 0, store, torch.device("cpu"))
-        c = json.loads((store.run_dir(spec, 0) / "_manifest.json").read_text())["counters"]
+        manifest = store.run_dir(spec, 0).manifest()
+        assert manifest is not None
+        c = manifest.counters
         n = costs.step_counts(spec)
         assert c["practice_updates"] == n.practice_grad_steps, method
         assert c["env_interactions"] - c["env_step"] == n.collect_env_steps, method
@@ -82,3 +84,44 @@ def test_rates_come_from_the_file_that_bench_writes(tmp_path, monkeypatch):
     monkeypatch.setenv(costs.RATES_ENV, str(path))
     # 10,000 practice steps now cost 10,000 s instead of 10,000 x 0.087
     assert costs.estimate_seconds(spec) == pytest.approx(default + 10_000 * (1.0 - 0.087))
+
+
+def test_steps_per_episode_follow_the_reading_and_scale_with_the_cap():
+    table = {
+        "steps_per_episode": {
+            "maze8@500": {"value": 100.0},  # literal, paper cap
+            "maze8@150@eps-per-step": {"value": 120.0},  # 80% of the quick cap
+        }
+    }
+    spe = costs.steps_per_episode
+    assert spe("maze8", 500, table) == 100.0  # literal, measured at this cap
+    assert spe("maze8", 150, table) == pytest.approx(30.0)  # literal at 500: 20% of the cap
+    assert spe("maze8", 150, table, "eps-per-step") == 120.0
+    assert spe("maze8", 500, table, "eps-per-step") == pytest.approx(400.0)  # 80% of 500
+    assert spe("maze8", 500, table, "careful") == 100.0  # not measured: literal's figure
+    assert spe("maze16", 500, table, "careful") == 500.0  # nothing known: the cap
+
+
+def test_episode_lengths_are_measured_from_finished_runs_and_saved(tmp_path, monkeypatch):
+    s = Store(tmp_path / "r")
+    s.ensure_writable()
+    spec = resolve("maze8", "base", "smoke", None, "eps-per-step")
+    run_one(spec, 0, s, torch.device("cpu"))
+    rows = s.run_dir(spec, 0).episodes()
+    train = rows[rows["kind"] == "train"]
+    (got,) = costs.episode_lengths(s)
+    assert (got["env"], got["cap"], got["reading"], got["runs"]) == (
+        "maze8", spec.env.max_episode_steps, "eps-per-step", 1
+    )  # fmt: skip
+    assert (got["steps"], got["episodes"]) == (int(train["length"].sum()), len(train))
+    assert got["steps_per_episode"] == round(got["steps"] / got["episodes"], 1)
+    path = tmp_path / "rates.json"
+    costs.save_episode_lengths(path, [got], "a test store")
+    monkeypatch.setenv(costs.RATES_ENV, str(path))
+    key = f"maze8@{spec.env.max_episode_steps}@eps-per-step"
+    assert costs.rates()["steps_per_episode"][key]["value"] == got["steps_per_episode"]
+    cap = spec.env.max_episode_steps
+    assert (
+        costs.steps_per_episode("maze8", cap, costs.rates(), "eps-per-step")
+        == got["steps_per_episode"]
+    )

@@ -10,9 +10,10 @@ import pytest
 import torch
 
 from practicecli import faults
-from practicecli.engine import Engine, NullReporter, run_one
+from practicecli.engine import Engine, NullReporter
 from practicecli.methods import Collect, Practice, Train
 from practicecli.profiles import resolve
+from practicecli.runner import run_one
 from practicecli.store import Store
 
 CPU = torch.device("cpu")
@@ -34,7 +35,7 @@ def smoke_store(tmp_path_factory):
 
 def rows_of(store, method):
     spec = smoke(method)
-    return store.episodes(store.run_dir(spec, 0))
+    return store.run_dir(spec, 0).episodes()
 
 
 def test_rows_follow_the_results_contract(smoke_store):
@@ -80,7 +81,7 @@ def test_epsilon_logged_per_episode_follows_the_reading(smoke_store, tmp_path):
     s.ensure_writable()
     spec = resolve("maze8", "base", "smoke", None, "literal")
     run_one(spec, 0, s, CPU)
-    lit = s.episodes(s.run_dir(spec, 0))
+    lit = s.run_dir(spec, 0).episodes()
     assert lit["epsilon"].tolist() == pytest.approx([0.99**k for k in range(6)])
 
 
@@ -90,20 +91,20 @@ def test_same_seed_same_rows_twice(tmp_path):
     for s in (a, b):
         s.ensure_writable()
         run_one(smoke("one-step"), 3, s, CPU)
-    ra = a.episodes(a.run_dir(smoke("one-step"), 3))
-    rb = b.episodes(b.run_dir(smoke("one-step"), 3))
+    ra = a.run_dir(smoke("one-step"), 3).episodes()
+    rb = b.run_dir(smoke("one-step"), 3).episodes()
     pd.testing.assert_frame_equal(ra, rb)
     c = Store(tmp_path / "c")
     c.ensure_writable()
     run_one(smoke("one-step"), 4, c, CPU)
-    rc = c.episodes(c.run_dir(smoke("one-step"), 4))
+    rc = c.run_dir(smoke("one-step"), 4).episodes()
     assert not ra["return"].equals(rc["return"])
 
 
 def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):
     d = smoke_store.run_dir(smoke("iterative"), 0)
-    after = torch.load(d / "_snapshots" / "after_initial_practice.pt")
-    final = torch.load(d / "_snapshots" / "final.pt")
+    after = torch.load(d.snapshot_path("after_initial_practice"))
+    final = torch.load(d.snapshot_path("final"))
     for name in ("conv1.weight", "conv2.weight", "conv3.bias"):
         # Q conv == practice conv after the transfer, and never moved again
         assert torch.equal(final["q"][name], after["practice"][name])
@@ -113,19 +114,19 @@ def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):
 
 def test_one_step_fine_tunes_the_transferred_conv(smoke_store):
     d = smoke_store.run_dir(smoke("one-step"), 0)
-    after = torch.load(d / "_snapshots" / "after_initial_practice.pt")
-    final = torch.load(d / "_snapshots" / "final.pt")
+    after = torch.load(d.snapshot_path("after_initial_practice"))
+    final = torch.load(d.snapshot_path("final"))
     assert not torch.equal(final["q"]["conv1.weight"], after["practice"]["conv1.weight"])
 
 
 def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
     r = run_one(smoke("base"), 0, smoke_store, CPU)
     assert r.status == "skipped"
-    m = smoke_store.read_manifest(smoke_store.run_dir(smoke("base"), 0))
-    assert m["status"] == "done"
-    assert m["spec"]["method"] == "base"
-    assert {"torch", "gymnasium", "python"} <= set(m["versions"])
-    assert m["counters"]["episode"] == 6
+    m = smoke_store.run_dir(smoke("base"), 0).manifest()
+    assert m is not None and m.status == "done"
+    assert m.spec["method"] == "base" and m.run_spec() == smoke("base")
+    assert {"torch", "gymnasium", "python"} <= set(m.versions)
+    assert m.counters["episode"] == 6 and m.episodes == 6
 
 
 def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch):
@@ -135,7 +136,7 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypat
     ref = Store(tmp_path / "ref")
     ref.ensure_writable()
     run_one(spec, 0, ref, CPU)
-    expected = ref.episodes(ref.run_dir(spec, 0))
+    expected = ref.run_dir(spec, 0).episodes()
 
     class Stop(Exception):
         pass
@@ -154,26 +155,26 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypat
     with pytest.raises(Stop):
         Engine(spec, 0, s.run_dir(spec, 0), CPU, StopAfter(3)).run()
     monkeypatch.setattr(faults, "_FAULTS", None)
-    partial = s.episodes(s.run_dir(spec, 0))
+    partial = s.run_dir(spec, 0).episodes()
     assert len(partial) == (expected["env_step"] <= 70).sum() >= 1  # the checkpoint's rows
     run_one(spec, 0, s, CPU)
-    pd.testing.assert_frame_equal(s.episodes(s.run_dir(spec, 0)), expected)
+    pd.testing.assert_frame_equal(s.run_dir(spec, 0).episodes(), expected)
 
 
 def test_bf16_practice_loss_is_close_to_fp32():
     spec = smoke("one-step")
     e32 = Engine(spec, 0, Path("/nonexistent-unused"), CPU)
     e16 = Engine(smoke("one-step", precision="bf16"), 0, Path("/nonexistent-unused"), CPU)
-    e16.practice_net.load_state_dict(e32.practice_net.state_dict())
+    e16.learner.practice_net.load_state_dict(e32.learner.practice_net.state_dict())
     e32._collect(Collect(100))
-    batch = e32.practice_memory.sample(50, np.random.default_rng(0))
-    l32 = e32.practice_loss(batch).item()
-    l16 = e16.practice_loss(batch).item()
+    batch = e32.learner.practice_memory.sample(50, np.random.default_rng(0))
+    l32 = e32.learner.practice_loss(batch).item()
+    l16 = e16.learner.practice_loss(batch).item()
     assert l16 == pytest.approx(l32, rel=5e-2)
-    q32 = e32.q_net(e32.tensors.to_input(batch.obs))
-    e16.q_net.load_state_dict(e32.q_net.state_dict())
-    with e16.tensors.autocast():
-        q16 = e16.q_net(e16.tensors.to_input(batch.obs)).float()
+    q32 = e32.learner.q_net(e32.learner.tensors.to_input(batch.obs))
+    e16.learner.q_net.load_state_dict(e32.learner.q_net.state_dict())
+    with e16.learner.tensors.autocast():
+        q16 = e16.learner.q_net(e16.learner.tensors.to_input(batch.obs)).float()
     assert torch.allclose(q16, q32, atol=5e-2, rtol=5e-2)
 
 
@@ -189,4 +190,4 @@ def test_checkpoints_at_phase_ends(mode, expected, tmp_path):
     sched = engine.schedule
     working = [i for i, p in enumerate(sched[:-1]) if isinstance(p, (Collect, Practice, Train))]
     assert len(sched) == 13 and len(working) == 6
-    assert engine._checkpoints_written == expected
+    assert engine.ckpt.written == expected

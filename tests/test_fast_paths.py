@@ -34,11 +34,11 @@ def _engine(env: str, **overrides: str) -> Engine:
 
 def _batches(eng: Engine, n: int, seed: int = 0) -> list[Batch]:
     rng = np.random.default_rng(seed)
-    bs, shape = eng.spec.dqn.batch_size, eng.obs_shape
+    bs, shape = eng.spec.dqn.batch_size, eng.learner.obs_shape
     return [
         Batch(
             obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-            actions=rng.integers(0, eng.num_actions, bs).astype(np.int64),
+            actions=rng.integers(0, eng.learner.num_actions, bs).astype(np.int64),
             rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
             next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
             terminated=rng.random(bs) < 0.2,
@@ -49,10 +49,17 @@ def _batches(eng: Engine, n: int, seed: int = 0) -> list[Batch]:
 
 def _bare_like(eng: Engine, channels_last: bool) -> _BareUpdate:
     bare = _BareUpdate(
-        eng.spec, eng.obs_shape, eng.channels_first, eng.num_actions, CPU, channels_last
+        eng.spec,
+        eng.learner.obs_shape,
+        eng.learner.channels_first,
+        eng.learner.num_actions,
+        CPU,
+        channels_last,
     )
     with torch.no_grad():  # same weights, matched by order (conv1..fc, then the head)
-        for p_bare, p_eng in zip(bare.online.parameters(), eng.q_net.parameters(), strict=True):
+        for p_bare, p_eng in zip(
+            bare.online.parameters(), eng.learner.q_net.parameters(), strict=True
+        ):
             p_bare.copy_(p_eng)
         if bare.target is not bare.online:
             bare.target.load_state_dict(bare.online.state_dict())
@@ -73,7 +80,7 @@ def test_engine_update_equals_the_bare_nchw_loop(env):
     loss = float(eng.dqn_update(b))
     bare_loss = _bare_loss(bare, b)
     assert loss == pytest.approx(bare_loss, rel=1e-5, abs=1e-7)
-    pairs = list(zip(bare.online.parameters(), eng.q_net.parameters(), strict=True))
+    pairs = list(zip(bare.online.parameters(), eng.learner.q_net.parameters(), strict=True))
     step = eng.spec.dqn.lr / (1 - eng.spec.dqn.rmsprop_alpha) ** 0.5  # RMSprop's first step
     for p_bare, p_eng in pairs:
         # Compared as vectors. Summation order differs (channels-last), and a ReLU whose
@@ -86,7 +93,7 @@ def test_engine_update_equals_the_bare_nchw_loop(env):
         assert int(clear.sum()) > 0
         assert float(diff[clear].max()) <= 1e-6
         assert float(diff.max()) <= 2 * step + 1e-6  # a flipped sign: one step each way
-    assert eng.q_net.torso.conv1.weight.is_contiguous(memory_format=torch.channels_last)
+    assert eng.learner.q_net.torso.conv1.weight.is_contiguous(memory_format=torch.channels_last)
 
 
 def _rel(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -112,12 +119,12 @@ def test_channels_last_gives_the_nchw_q_values_and_gradients():
     eng = _engine("breakout")
     bare = _bare_like(eng, channels_last=False)
     b = _batches(eng, 1)[0]
-    q_eng = eng.q_net(eng.tensors.to_input(b.obs))
+    q_eng = eng.learner.q_net(eng.learner.tensors.to_input(b.obs))
     q_bare = bare.online(bare._x(b.obs))
     assert torch.allclose(q_eng, q_bare, rtol=1e-5, atol=1e-6)
     q_eng.sum().backward()
     q_bare.sum().backward()
-    for p_bare, p_eng in zip(bare.online.parameters(), eng.q_net.parameters(), strict=True):
+    for p_bare, p_eng in zip(bare.online.parameters(), eng.learner.q_net.parameters(), strict=True):
         assert _rel(p_eng.grad, p_bare.grad) < 1e-4
 
 
@@ -126,25 +133,25 @@ def test_acting_in_inference_mode_picks_the_greedy_action_of_a_plain_forward():
     obs = _batches(eng, 1)[0].obs
     for o in obs[:10]:
         with torch.no_grad():
-            expected = int(eng.q_net(eng.tensors.to_input(o[None])).argmax(1))
-        assert eng.act(o, eps=0.0) == expected
-    assert eng.q_net.torso.conv1.weight.grad is None  # acting left no gradient behind
+            expected = int(eng.learner.q_net(eng.learner.tensors.to_input(o[None])).argmax(1))
+        assert eng.learner.act(o, eps=0.0) == expected
+    assert eng.learner.q_net.torso.conv1.weight.grad is None  # acting left no gradient behind
 
 
 def test_bf16_update_tracks_fp32_within_tolerance():
     e32 = _engine("breakout")
     e16 = _engine("breakout", precision="bf16")
-    e16.q_net.load_state_dict(e32.q_net.state_dict())
-    e16.target_net.load_state_dict(e32.target_net.state_dict())
+    e16.learner.q_net.load_state_dict(e32.learner.q_net.state_dict())
+    e16.learner.target_net.load_state_dict(e32.learner.target_net.state_dict())
     b = _batches(e32, 1, seed=3)[0]
-    q32 = e32.q_net(e32.tensors.to_input(b.obs))
-    with e16.tensors.autocast():
-        q16 = e16.q_net(e16.tensors.to_input(b.obs)).float()
+    q32 = e32.learner.q_net(e32.learner.tensors.to_input(b.obs))
+    with e16.learner.tensors.autocast():
+        q16 = e16.learner.q_net(e16.learner.tensors.to_input(b.obs)).float()
     assert torch.allclose(q16, q32, rtol=5e-2, atol=5e-3)
     l32, l16 = float(e32.dqn_update(b)), float(e16.dqn_update(b))
     assert l16 == pytest.approx(l32, rel=5e-2)
     # the weights stay fp32 under autocast: only the matmuls ran in bf16
-    assert all(p.dtype == torch.float32 for p in e16.q_net.parameters())
+    assert all(p.dtype == torch.float32 for p in e16.learner.q_net.parameters())
 
 
 def test_compiled_update_equals_the_eager_one_and_honours_a_freeze():
@@ -152,17 +159,19 @@ def test_compiled_update_equals_the_eager_one_and_honours_a_freeze():
     fuses the pixel scaling, ReLUs, loss and RMSprop, so only the order of float
     operations differs); freezing the convolutions recompiles, and they stay put."""
     eager, comp = _engine("maze8", compile="off"), _engine("maze8", compile="on")
-    comp.q_net.load_state_dict(eager.q_net.state_dict())
-    init = [p.detach().clone() for p in eager.q_net.parameters()]
+    comp.learner.q_net.load_state_dict(eager.learner.q_net.state_dict())
+    init = [p.detach().clone() for p in eager.learner.q_net.parameters()]
     for i, b in enumerate(_batches(eager, 3, seed=5)):
         if i == 2:  # a Freeze phase between spells of RL
             for e in (eager, comp):
-                set_frozen(e.q_net, ("conv1", "conv2", "conv3"))
-            frozen = comp.q_net.torso.conv2.weight.detach().clone()
+                set_frozen(e.learner.q_net, ("conv1", "conv2", "conv3"))
+            frozen = comp.learner.q_net.torso.conv2.weight.detach().clone()
         l_eager, l_comp = float(eager.dqn_update(b)), float(comp.dqn_update(b))
         assert l_comp == pytest.approx(l_eager, rel=1e-5, abs=1e-7)
-    assert torch.equal(comp.q_net.torso.conv2.weight, frozen)
-    pairs = zip(eager.q_net.parameters(), comp.q_net.parameters(), init, strict=True)
+    assert torch.equal(comp.learner.q_net.torso.conv2.weight, frozen)
+    pairs = zip(
+        eager.learner.q_net.parameters(), comp.learner.q_net.parameters(), init, strict=True
+    )
     for p_e, p_c, p0 in pairs:  # what the three updates moved, layer by layer
         moved_e, moved_c = (p_e - p0).detach(), (p_c - p0).detach()
         assert float(moved_e.norm()) > 0
@@ -202,8 +211,12 @@ def _no_cxx_compiler_checks() -> None:
     b = _batches(eager, 1)[0]
     assert float(auto.dqn_update(b)) == pytest.approx(float(eager.dqn_update(b)), rel=1e-6)
     assert len(notes) == 1 and "No working C++ compiler" in notes[0]
-    assert auto.update is not None and auto.update.fns == auto.update.eager()  # eager from now on
-    for p_auto, p_eager in zip(auto.q_net.parameters(), eager.q_net.parameters(), strict=True):
+    assert (
+        auto.learner.update is not None and auto.learner.update.fns == auto.learner.update.eager()
+    )  # eager from now on
+    for p_auto, p_eager in zip(
+        auto.learner.q_net.parameters(), eager.learner.q_net.parameters(), strict=True
+    ):
         assert torch.equal(p_auto, p_eager)  # the same eager step, applied once
     on = _engine("maze8", compile="on")
     b = _batches(on, 1)[0]

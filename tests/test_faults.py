@@ -11,10 +11,11 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import faults, store
-from practicecli.engine import run_one
+from practicecli import faults, files, store
+from practicecli.cli import status
 from practicecli.profiles import resolve
-from practicecli.store import CHECKPOINT, CHECKPOINT_PREV, RunLock, Store
+from practicecli.runner import run_one
+from practicecli.store import CHECKPOINT, CHECKPOINT_PREV, Store
 
 CPU = torch.device("cpu")
 SMOKE = ["--profile", "smoke", "--device", "cpu"]
@@ -25,7 +26,7 @@ def spec(method, **overrides):
 
 
 def run_dir_of(root, method, **overrides):
-    return Store(root).run_dir(spec(method, **overrides), 0)
+    return Store(root).run_dir(spec(method, **overrides), 0).path
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +40,7 @@ def reference(tmp_path_factory):
 
 
 def episodes(root, method):
-    return Store(root).episodes(run_dir_of(root, method))
+    return store.RunDir(run_dir_of(root, method)).episodes()
 
 
 def one_line(output: str) -> str:
@@ -51,7 +52,7 @@ def one_line(output: str) -> str:
 
 def verified(path) -> bool:
     digest = path.with_name(path.name + ".sha256")
-    return digest.exists() and digest.read_text().strip() == store.file_checksum(path)
+    return digest.exists() and digest.read_text().strip() == files.file_checksum(path)
 
 
 @pytest.mark.parametrize("damage", ["flip", "truncate"])
@@ -99,7 +100,7 @@ def test_a_diverging_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
     assert state["counters"]["env_step"] == 30
     assert all(torch.isfinite(v).all() for v in state["q_net"].values())
     assert cli("status", "--results-dir", root).output.strip().endswith("1 failed")
-    (row,) = Store(root).run_states()
+    (row,) = status.run_states(Store(root))
     assert row["state"] == "failed" and "loss became nan" in row["detail"]
 
 
@@ -165,11 +166,11 @@ def test_status_tells_every_state_apart(cli, tmp_path, monkeypatch):
     with pytest.raises(Crash):
         run_one(killed, 0, Store(root), CPU, CrashAfterAnEpisode())
     running = spec("base", **{"env.max_episode_steps": "20"})
-    lock = RunLock(Store(root).run_dir(running, 0))
+    lock = Store(root).run_dir(running, 0).lock()
     assert lock.acquire()
     try:
         r = cli("status", "--results-dir", root)
-        states = {row["run"]: row for row in Store(root).run_states()}
+        states = {row["run"]: row for row in status.run_states(Store(root))}
     finally:
         lock.release()
     assert r.exit_code == 0, r.output

@@ -11,7 +11,7 @@ import pytest
 from matplotlib import image as mpimg
 from test_report import maze
 
-from practicecli import browser, html_report, report, store
+from practicecli import browser, files, html_report, report, store
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_the_page_renders_in_a_headless_browser_with_the_verdicts_on_the_first_s
     claim1_store, tmp_path
 ):
     page = tmp_path / "report.html"
-    store.write_text(page, html_report.render(claim1_store, reading=report.readings.get("careful")))
+    files.write_text(page, html_report.render(claim1_store, reading=report.readings.get("careful")))
     shot = browser.screenshot(page, 1280, 900, element="verdicts")
     layout = shot.layout
     assert layout["viewport"] == {"width": 1280, "height": 900}

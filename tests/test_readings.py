@@ -14,12 +14,13 @@ import torch
 
 from practicecli import bank, readings
 from practicecli.config import EpsilonConfig, config_hash, flatten, format_value
-from practicecli.engine import Engine, run_one
+from practicecli.engine import Engine
 from practicecli.errors import RunFailure, UsageError
 from practicecli.methods import Freeze, Train, build_schedule
 from practicecli.networks import layer_parameters
 from practicecli.oracle import first_threshold_episode, oracle_for
 from practicecli.profiles import resolve
+from practicecli.runner import run_one
 from practicecli.schedules import epsilon, epsilon_array
 from practicecli.store import Store
 
@@ -167,7 +168,7 @@ def test_engine_logs_the_per_step_epsilon(tmp_path):
     store = Store(tmp_path)
     store.ensure_writable()
     run_one(spec, 0, store, CPU)
-    df = store.episodes(store.run_dir(spec, 0))
+    df = store.run_dir(spec, 0).episodes()
     # The row's ε is that of the episode's last action, taken after env_step - 1 RL
     # steps: max(0.01, 0.99^(env_step - 1)).
     want = [max(0.01, 0.99 ** (n - 1)) for n in df["env_step"]]
@@ -181,8 +182,8 @@ def test_engine_logs_the_per_step_epsilon(tmp_path):
 def test_target_synced_by_episodes_changes_exactly_at_episode_ends(tmp_path):
     spec = smoke("base", "target-per-episode", **{"dqn.target_update_episodes": 2})
     eng = Engine(spec, 0, tmp_path / "run", CPU)
-    assert eng.target_net is not eng.q_net
-    w = eng.target_net.q_head.weight
+    assert eng.learner.target_net is not eng.learner.q_net
+    w = eng.learner.target_net.q_head.weight
     synced = [w.detach().clone()]
     syncs = []
     real_sync, real_step = eng._sync_target, eng.env.step
@@ -203,15 +204,15 @@ def test_target_synced_by_episodes_changes_exactly_at_episode_ends(tmp_path):
     # Period 2 episodes, smoke episodes of 40 moves: after episodes 2, 4 and 6.
     assert syncs == [(2, 80), (4, 160), (6, 240)]
     assert all(not torch.equal(a, b) for a, b in itertools.pairwise(synced))  # it learned
-    assert torch.equal(w, eng.q_net.q_head.weight)  # synced at the last episode's end
+    assert torch.equal(w, eng.learner.q_net.q_head.weight)  # synced at the last episode's end
 
 
 def test_rmsprop_decay_and_centred_reach_the_optimizer(tmp_path):
     spec = smoke("base", "keras-rmsprop", **{"dqn.rmsprop_centered": "true"})
     eng = Engine(spec, 0, tmp_path / "run", CPU)
-    group = eng.rl_opt.param_groups[0]
+    group = eng.learner.rl_opt.param_groups[0]
     assert group["alpha"] == 0.9 and group["eps"] == 1e-7 and group["centered"] is True
-    lit = Engine(smoke("base"), 0, tmp_path / "lit", CPU).rl_opt.param_groups[0]
+    lit = Engine(smoke("base"), 0, tmp_path / "lit", CPU).learner.rl_opt.param_groups[0]
     assert lit["alpha"] == 0.99 and lit["eps"] == 1e-8 and lit["centered"] is False
 
 
@@ -223,7 +224,7 @@ def test_late_freezing_lets_the_first_rl_spell_train_the_conv_layers(tmp_path):
     assert kinds.index("Freeze") == kinds.index("Train") + 1
     assert build_schedule(smoke("iterative"))[3] == Freeze(("conv1", "conv2", "conv3"))
     eng = Engine(spec, 0, tmp_path / "run", CPU)
-    conv = layer_parameters(eng.q_net, "conv2")["weight"]
+    conv = layer_parameters(eng.learner.q_net, "conv2")["weight"]
     seen = {}
     real = eng._run_phase
 
@@ -245,9 +246,9 @@ def test_freezing_only_the_q_network(tmp_path):
     assert build_schedule(spec)[3] == Freeze(("conv1", "conv2", "conv3"), ("q",))
     eng = Engine(spec, 0, tmp_path / "run", CPU)
     eng.run()
-    assert not layer_parameters(eng.q_net, "conv1")["weight"].requires_grad
-    assert eng.practice_net is not None
-    assert layer_parameters(eng.practice_net, "conv1")["weight"].requires_grad
+    assert not layer_parameters(eng.learner.q_net, "conv1")["weight"].requires_grad
+    assert eng.learner.practice_net is not None
+    assert layer_parameters(eng.learner.practice_net, "conv1")["weight"].requires_grad
 
 
 # -- rows, greedy evaluation ---------------------------------------------------------------
@@ -262,10 +263,10 @@ def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_pat
     run_one(plain, 0, store, CPU)
     added = []
     eng = Engine(evald, 0, store.run_dir(evald, 0), CPU)
-    real_add = eng.replay.add
-    eng.replay.add = lambda *a, **k: (added.append(1), real_add(*a, **k))  # type: ignore[method-assign]
+    real_add = eng.learner.replay.add
+    eng.learner.replay.add = lambda *a, **k: (added.append(1), real_add(*a, **k))  # type: ignore[method-assign]
     eng.run()
-    df = store.episodes(store.run_dir(evald, 0))
+    df = store.run_dir(evald, 0).episodes()
     train, ev = df[df["kind"] == "train"], df[df["kind"] == "eval"]
     # Only training transitions entered the replay: 6 episodes of 40 moves.
     assert len(added) == 240 == int(train["length"].sum())
@@ -275,7 +276,7 @@ def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_pat
     assert (ev["env_step"].to_numpy() == [80, 80, 160, 160, 240, 240]).all()
     assert int(df["env_interactions"].max()) == 240 + int(ev["length"].sum())
     # Training rows are those of the same run without evaluation, except the counter.
-    ref = store.episodes(store.run_dir(plain, 0))
+    ref = store.run_dir(plain, 0).episodes()
     cols = ["episode", "env_step", "return", "length", "epsilon"]
     assert train[cols].reset_index(drop=True).equals(ref[cols])
     assert set(df["reading"]) == {"custom"} and set(ref["reading"]) == {"literal"}

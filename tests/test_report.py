@@ -42,7 +42,7 @@ def write_run(results, env, method, seed, returns, lengths, reading="careful", e
         }
         for i, r in enumerate(returns)
     ]
-    store.write_table(run / store.EPISODES, rows, store.EPISODE_SCHEMA)
+    run.write_rows(rows, [])
     manifest = {
         "run_id": run.name,
         "env": env,
@@ -54,7 +54,7 @@ def write_run(results, env, method, seed, returns, lengths, reading="careful", e
         "config_hash": spec.config_hash,
         "spec": to_dict(spec),
     }
-    store.write_json(run / store.MANIFEST, manifest)
+    run.write_manifest(store.Manifest.from_json(manifest))
 
 
 def maze(results, env, method, switches, reading="careful"):
@@ -370,3 +370,30 @@ def test_caveats_of_the_claim_itself_come_first():
         "the numbers lean: maze8: not supported (3% ...)"
     )
     assert _caveated("maze8: supported", set(), "paper") == "maze8: supported"
+
+
+def test_window_means_are_per_seed(results):
+    """Seed k plays early + (k - 2) in every one of its first 50 games (the first 25% of
+    the budget): each seed's window mean is its own, not the other seeds'."""
+    atari(results, "breakout", "base", early=10.0, late=20.0, spread=1.0)
+    spec = resolve("breakout", "base", "paper", None, "careful")
+    runs = report.analysis.load_method_runs(results, spec)
+    assert report.per_seed(runs, "early").tolist() == [8.0, 9.0, 10.0, 11.0, 12.0]
+    assert report.per_seed(runs, "convergence").tolist() == [18.0, 19.0, 20.0, 21.0, 22.0]
+
+
+def test_a_value_never_reached_keeps_its_sign():
+    assert report._fmt(float("inf")) == "not reached"
+    assert report._fmt(-float("inf")) == "-not reached"
+    assert report._fmt(report.stats.CENSORED) == "not reached"
+    assert report._fmt(-report.stats.CENSORED) == "-not reached"
+    assert report._fmt(1234.4) == "1,234" and report._fmt(-12.34) == "-12.3"
+
+
+def test_claim7_judged_on_one_figure_only_is_inconclusive():
+    one = report.claim7_combined(["maze8: supported"], {5}, "paper")
+    assert one == "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
+    both = ["maze8: supported", "breakout: supported"]
+    assert report.claim7_combined(both, {5}, "paper") == (
+        "maze8: supported; breakout: supported"
+    )

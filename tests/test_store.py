@@ -11,21 +11,21 @@ import sys
 import pandas as pd
 import pytest
 
-from practicecli import store
+from practicecli import files, store
 from practicecli.errors import RunFailure, UsageError
 from practicecli.profiles import resolve
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path):
     path = tmp_path / "x.json"
-    store.write_json(path, {"a": 1})
-    with pytest.raises(ZeroDivisionError), store.atomic_path(path) as tmp:
+    files.write_json(path, {"a": 1})
+    with pytest.raises(ZeroDivisionError), files.atomic_path(path) as tmp:
         tmp.write_text('{"a": 2')  # half a file, then the writer dies
         raise ZeroDivisionError
     assert json.loads(path.read_text()) == {"a": 1}
     leftovers = sorted(p.name for p in tmp_path.iterdir())
     assert leftovers[0] == "x.json"
-    assert store.remove_partial_files(tmp_path) == [tmp_path / n for n in leftovers[1:]]
+    assert files.remove_partial_files(tmp_path) == [tmp_path / n for n in leftovers[1:]]
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
 
 
@@ -51,7 +51,7 @@ def test_a_newer_schema_is_refused_and_a_file_is_not_a_store(tmp_path):
     s = store.Store(tmp_path / "r")
     s.ensure_writable()
     assert json.loads((s.root / "store.json").read_text())["schema_version"] == 1
-    store.write_json(s.root / "store.json", {"schema_version": store.SCHEMA_VERSION + 1})
+    files.write_json(s.root / "store.json", {"schema_version": store.SCHEMA_VERSION + 1})
     with pytest.raises(RunFailure, match="newer practicecli"):
         s.check_schema()
     (tmp_path / "f").write_text("x")
@@ -71,12 +71,14 @@ def test_read_parquet_of_runs_reads_episode_rows_only(tmp_path):
                "seed": seed, "episode": 0, "env_step": 7, "env_interactions": 7,
                "return": 3.0, "length": 7, "epsilon": 1.0, "phase": 0, "terminated": True,
                "reading": "literal", "kind": "train"}  # fmt: skip
-        store.write_table(run / store.EPISODES, [row], store.EPISODE_SCHEMA)
+
         step = {"kind": "rl", "phase": 0, "env_step": 7, "grad_step": 1, "loss": 0.5,
                 "epsilon": 1.0}  # fmt: skip
-        store.write_table(run / store.STEPS, [step], store.STEP_SCHEMA)
-        store.write_json(run / store.MANIFEST, {"run_id": run.name, "status": "done"})
+        run.write_rows([row], [step])
+        run.write_manifest(
+            store.Manifest(run.name, "maze8", "base", spec.config_hash, seed, "done")
+        )
     df = pd.read_parquet(s.runs)
     assert len(df) == 2 and sorted(df["seed"]) == [0, 1] and "loss" not in df.columns
-    assert [m["run_id"] for m in s.manifests()] == sorted(p.name for p in s.runs.iterdir())
+    assert [m.run_id for m in s.manifests()] == sorted(p.name for p in s.runs.iterdir())
     assert s.run_dir(spec, 1).name == f"maze8-base-{spec.config_hash}-s1"

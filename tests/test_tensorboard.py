@@ -16,7 +16,7 @@ from practicecli import stats, store
 
 def run_name(manifest):
     """--set makes the reading `custom`, so the name carries the content hash."""
-    return f"maze8-one-step-custom.{manifest['config_hash']}-smoke-seed0"
+    return f"maze8-one-step-custom.{manifest.config_hash}-smoke-seed0"
 
 
 def scalars(directory):
@@ -73,10 +73,12 @@ def check_against_rows(tb, rows, steps):
 
 
 def test_live_scalars_equal_the_rows(trained):
-    s, manifest, board = trained
+    _, manifest, board = trained
     assert [p.name for p in board.iterdir()] == [run_name(manifest)]
     tb = scalars(board / run_name(manifest))
-    check_against_rows(tb, s.episodes(manifest["dir"]), s.steps(manifest["dir"]))
+    check_against_rows(
+        tb, store.RunDir(manifest.dir).episodes(), store.RunDir(manifest.dir).steps()
+    )
     rates = list(tb["perf/env_steps_per_s"].values())
     assert len(rates) == len(tb["train/return"]) - 1  # from the second episode on
     assert min(rates) > 0
@@ -90,10 +92,12 @@ def test_export_writes_the_same_scalars_and_never_twice(trained, tmp_path, cli):
     name = run_name(manifest)
     assert f"{name}: " in got.output and "(done)" in got.output
     tb = scalars(out / name)
-    check_against_rows(tb, s.episodes(manifest["dir"]), s.steps(manifest["dir"]))
+    check_against_rows(
+        tb, store.RunDir(manifest.dir).episodes(), store.RunDir(manifest.dir).steps()
+    )
     (rate,) = tb["perf/env_steps_per_s"].values()  # one point: steps over training time
-    wall = manifest["counters"]["phase_wall_s"]["train"]
-    assert rate == pytest.approx(manifest["counters"]["env_step"] / wall, rel=1e-6)
+    wall = manifest.counters["phase_wall_s"]["train"]
+    assert rate == pytest.approx(manifest.counters["env_step"] / wall, rel=1e-6)
     events = sorted(p.name for p in (out / name).iterdir())
     again = cli("export", "tensorboard", "--results-dir", s.root, "--to", out)
     assert again.exit_code == 0 and "skipped (events already there)" in again.output

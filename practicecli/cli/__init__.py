@@ -3,7 +3,8 @@ analysis and report. Each command only parses, calls and renders; ``common`` hol
 they share (the app, the consoles, the option types, and ``handle``, the one place a
 PracticeError becomes one line on stderr and its exit code: 2 usage, 1 runtime).
 
-- ``run``: list, show, run, status
+- ``run``: list, show, run
+- ``status``: status
 - ``results``: readings, oracle, plot, compare, aggregate, report
 - ``bank``: export (a store, or TensorBoard scalars), import
 - ``bench``: bench replay, practice, throughput, update, memory
@@ -14,6 +15,7 @@ from practicecli.cli.common import app, main
 # Each module adds its commands, in this order in `practice --help`.
 # isort: off
 from practicecli.cli import run  # noqa: F401
+from practicecli.cli import status  # noqa: F401
 from practicecli.cli import results  # noqa: F401
 from practicecli.cli import bank  # noqa: F401
 from practicecli.cli import bench  # noqa: F401

@@ -16,12 +16,14 @@ from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
     PrecisionOpt,
+    ResultsDir,
     app,
     check_compile,
     check_counts,
     check_env,
     check_precision,
     err,
+    existing_store,
     handle,
     out,
 )
@@ -148,6 +150,35 @@ def bench_throughput(
         source = f"practice bench throughput --env {env} --steps {steps} ({precision})"
         rate = 1.0 / row["sps_after_learning_starts"]
         costs.save_rate(save_rates, "seconds_per_env_step", env, rate, row["machine"], source)
+        err.print(f"rates saved to {save_rates}", markup=False)
+
+
+@bench_app.command("episodes")
+@handle
+def bench_episodes(
+    results_dir: ResultsDir = Path("results"),
+    as_json: JsonOpt = False,
+    save_rates: SaveRatesOpt = None,
+) -> None:
+    """Mean RL env steps per training episode of the finished runs of a store, per
+    environment, episode cap and reading: what the cost estimates of episode budgets
+    multiply by (a reading changes it: a per-step ε runs an untrained agent's episodes
+    to the cap)."""
+    results = existing_store(results_dir, "--results-dir")
+    rows = costs.episode_lengths(results)
+    if not rows:
+        raise UsageError(f"--results-dir {results_dir}: no finished runs with episode budgets")
+    if as_json:
+        sys.stdout.write(json.dumps(rows) + "\n")
+    else:
+        table = Table(title=f"RL env steps per training episode, {results_dir}")
+        for col in rows[0]:
+            table.add_column(col.replace("_", " "), justify="right")
+        for r in rows:
+            table.add_row(*(f"{v:,}" if isinstance(v, int) else str(v) for v in r.values()))
+        out.print(table)
+    if save_rates is not None:
+        costs.save_episode_lengths(save_rates, rows, str(results_dir))
         err.print(f"rates saved to {save_rates}", markup=False)
 
 

@@ -170,13 +170,6 @@ def reading_of(name: str | None) -> readings.Reading:
     return readings.get(name)
 
 
-def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
-    """A GitHub markdown table."""
-    lines = ["| " + " | ".join(headers) + " |", "|" + " --- |" * len(headers)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
-
-
 def existing_store(path: Path, flag: str) -> store.Store:
     if not (path / "runs").is_dir():
         raise UsageError(f"{flag} {path}: not a results store (no runs/ directory)")

@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from practicecli import analysis, experiments, figures, readings, store
+from practicecli import analysis, experiments, figures, files, markdown, readings, store
 from practicecli.cli.common import (
     Profile,
     ReadingOpt,
@@ -23,7 +23,6 @@ from practicecli.cli.common import (
     err,
     existing_store,
     handle,
-    markdown_table,
     out,
     reading_of,
 )
@@ -250,9 +249,7 @@ def _find_compare_runs(
         which = (
             ", ".join(missing) if missing else ", ".join(f"{e}/{m}" for e in envs for m in methods)
         )
-        have = sorted(
-            {(m.get("env"), m.get("profile")) for m in results.manifests()} - {(None, None)}
-        )
+        have = sorted({(m.env, m.profile) for m in results.manifests()})
         held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
         names = " ".join(f"--reading {r.name}" for r in reading_list)
         raise PracticeError(
@@ -362,7 +359,7 @@ def compare(
         ]
         title = f"{e} (profile {prof}; threshold {thr:g} on the {window} moving average)"
         if fmt == "markdown":
-            sys.stdout.write(f"**{title}**\n\n" + markdown_table(headers, body) + "\n")
+            sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body) + "\n")
         else:
             table = Table(title=title)
             for h in headers:
@@ -422,7 +419,7 @@ def report(
         from practicecli import bench, html_report
 
         page = html_report.render(results, profile, reading_of(reading), bench.machine())
-        store.write_text(html, page)
+        files.write_text(html, page)
         out.print(f"wrote {html}", markup=False)
         if output is None:
             return
@@ -430,5 +427,5 @@ def report(
     if output is None:
         sys.stdout.write(text)
     else:
-        store.write_text(output, text)
+        files.write_text(output, text)
         out.print(f"wrote {output}", markup=False)

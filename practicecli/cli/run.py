@@ -1,9 +1,8 @@
-"""`practice list`, `show`, `run` and `status`: what a target needs and training it. Each
+"""`practice list`, `show` and `run`: what a target needs and training it. Each
 command parses its options, calls experiments / executors, and renders the answer."""
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 from pathlib import Path
 from typing import Annotated, Any
@@ -293,8 +292,8 @@ def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
 
 def _run_state(results: store.Store, spec: RunSpec, seed: int) -> str:
     """new, done or resume (anything else with a manifest)."""
-    m = results.read_manifest(results.run_dir(spec, seed)) if results.runs.is_dir() else None
-    return "new" if m is None else ("done" if m.get("status") == "done" else "resume")
+    m = results.run_dir(spec, seed).manifest() if results.runs.is_dir() else None
+    return "new" if m is None else ("done" if m.status == "done" else "resume")
 
 
 def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
@@ -342,32 +341,3 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
         wall = total / (workers * worker_efficiency())
         line += f"; {workers} at once (--workers): about {fmt_duration(wall)}"
     out.print(line)
-
-
-@app.command()
-@handle
-def status(results_dir: ResultsDir = Path("results")) -> None:
-    """Every run in the store: done, running (with its lock holder), interrupted, failed."""
-    results = store.Store(results_dir)
-    if results.root.exists() and not results.root.is_dir():
-        raise UsageError(f"--results-dir {results_dir}: is a file, not a directory")
-    results.check_schema()
-    states = results.run_states()
-    if not states:
-        out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
-        return
-    table = Table(title=f"Runs in {results_dir}")
-    for col in ("run", "state", "episodes", "checkpoint", "updated", "detail"):
-        table.add_column(col, overflow="fold")
-    for r in states:
-        table.add_row(
-            r["run"],
-            r["state"],
-            "-" if r["episodes"] is None else str(r["episodes"]),
-            r.get("checkpoint", "-"),
-            r["updated"] or "-",
-            r["detail"],
-        )
-    out.print(table)
-    counts = collections.Counter(r["state"] for r in states)
-    out.print(", ".join(f"{n} {k}" for k, n in counts.items()))

@@ -85,3 +85,11 @@ def make_env(spec: RunSpec) -> gym.Env[Any, Any]:
     from practicecli.envs.atari import make_atari
 
     return make_atari(e.id, max_episode_steps=e.max_episode_steps)
+
+
+def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:
+    """Whether the environment must be reset: Atari's ``info`` tells a lost life
+    (terminal for the learner only) from the end of the game."""
+    if truncated:
+        return True
+    return bool(info.get("game_over", terminated))

@@ -1,0 +1,89 @@
+"""`practice status`: what every run directory of a store holds, in words: done,
+running (and who holds it), interrupted (by which signal, or killed) and where it
+resumes, or failed with its error. The wording lives here; the facts come from
+``store.RunDir`` (manifest, lock, checkpoint) and ``methods`` (the position)."""
+
+from __future__ import annotations
+
+import collections
+from pathlib import Path
+from typing import Any
+
+from rich.table import Table
+
+from practicecli import store
+from practicecli.cli.common import ResultsDir, app, handle, out
+from practicecli.errors import RunFailure, UsageError
+from practicecli.methods import build_schedule, describe_position
+
+
+def run_state(run_dir: store.RunDir) -> dict[str, Any]:
+    """One run directory as a row of ``practice status``."""
+    row: dict[str, Any] = {"run": run_dir.name, "episodes": None, "updated": None}
+    holder = run_dir.lock().holder()
+    try:
+        m = run_dir.manifest()
+    except RunFailure as exc:
+        return row | {"state": "corrupt", "detail": str(exc)}
+    where = ""
+    if m is not None:
+        c = m.counters
+        row |= {"episodes": c.get("episode"), "updated": m.updated}
+        row |= {"env": m.env, "method": m.method, "seed": m.seed, "profile": m.profile}
+        try:
+            where = describe_position(
+                build_schedule(m.run_spec()), c.get("phase", 0), c.get("phase_progress", 0)
+            )
+        except (KeyError, TypeError, ValueError):
+            where = f"phase {c.get('phase', '?')}"
+        ckpt = m.last_checkpoint
+        if ckpt and run_dir.checkpoint.exists():
+            row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
+    if holder is not None:
+        saved = f"saved at {where}" if m is not None else "nothing saved yet"
+        state, detail = "running", f"{store.describe_holder(holder)}; {saved}"
+    elif m is None:
+        state, detail = "started", "killed before anything was saved; reruns from scratch"
+    elif m.status == "done":
+        state, detail = "done", f"{m.wall_s:.0f} s of wall time"
+    elif m.status == "failed":
+        state, detail = "failed", str(m.error)
+    elif m.status == "interrupted":
+        state, detail = "interrupted", f"by {m.error}; resumes there"
+    else:  # "running" in the manifest, but nobody holds the lock: killed
+        state, detail = "interrupted", f"process gone (killed?); resumes from {where}"
+    return row | {"state": state, "detail": detail}
+
+
+def run_states(results: store.Store) -> list[dict[str, Any]]:
+    """Every run directory of the store, by name, as ``run_state`` rows."""
+    return [run_state(d) for d in results.run_dirs()]
+
+
+@app.command()
+@handle
+def status(results_dir: ResultsDir = Path("results")) -> None:
+    """Every run in the store: done, running (with its lock holder), interrupted, failed."""
+    results = store.Store(results_dir)
+    if results.root.exists() and not results.root.is_dir():
+        raise UsageError(f"--results-dir {results_dir}: is a file, not a directory")
+    results.check_schema()
+    states = run_states(results)
+    if not states:
+        out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
+        return
+    table = Table(title=f"Runs in {results_dir}")
+    for col in ("run", "state", "episodes", "checkpoint", "updated", "detail"):
+        table.add_column(col, overflow="fold")
+    for r in states:
+        table.add_row(
+            r["run"],
+            r["state"],
+            "-" if r["episodes"] is None else str(r["episodes"]),
+            r.get("checkpoint", "-"),
+            r["updated"] or "-",
+            r["detail"],
+        )
+    out.print(table)
+    counts = collections.Counter(r["state"] for r in states)
+    out.print(", ".join(f"{n} {k}" for k, n in counts.items()))
