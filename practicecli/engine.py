@@ -129,7 +129,7 @@ class Engine:
     def _run(self) -> float | None:
         if self.counters.phase == 0 and self.counters.phase_progress == 0:
             self._snapshot("initial")  # the networks as initialised (claim 7's reference)
-        self._write_manifest("running")
+        self._record_status("running")
         n = len(self.schedule)
         while self.counters.phase < n and self.counters.stopped_early_at < 0:
             i = self.counters.phase
@@ -143,7 +143,7 @@ class Engine:
             self.counters.phase_progress = 0
             if i == self._first_practice:
                 self._snapshot("after_initial_practice")
-            if i < n - 1 and self._checkpoint_after(i, phase):
+            if i < n - 1 and self._saves_after(i, phase):
                 self.ckpt.checkpoint()
             self.ckpt.safe_point()
         self._snapshot("final")
@@ -166,7 +166,7 @@ class Engine:
         self.__dict__.clear()
         gc.collect()
 
-    def _checkpoint_after(self, index: int, phase: Phase) -> bool:
+    def _saves_after(self, index: int, phase: Phase) -> bool:
         mode = self.spec.checkpoint_phase_ends
         costly = isinstance(phase, Collect) or index == self._first_practice
         if mode == "costly":
@@ -352,16 +352,16 @@ class Engine:
             torch_threads=torch.get_num_threads(),  # the CPU kernels' summation order
             arithmetic=self.arithmetic,  # threads and compile, as the run started
             versions=provenance.versions(), git_commit=provenance.git_commit(),
-            wall_s=round(self._wall(), 3), last_checkpoint=self.ckpt.last,
+            wall_s=round(self._wall(), 3), checkpoint_stats=self.ckpt.last,
             updated=provenance.now(),
         )  # fmt: skip
 
-    def _write_manifest(self, status: str, error: str | None = None) -> None:
-        self.files.write_manifest(self.manifest(status, error))
+    def _record_status(self, status: str, error: str | None = None) -> None:
+        self.files.record(self.manifest(status, error))
 
     def write_failure(self, error: str) -> None:
         with contextlib.suppress(OSError):
-            self._write_manifest("failed", error)
+            self._record_status("failed", error)
 
     def _snapshot(self, name: str) -> None:
         """Torso weights of both networks (what the activation figures read)."""
@@ -436,12 +436,12 @@ class Engine:
         """After a checkpoint: the rows (from the checkpointed list) and the manifest."""
         if status == "running":
             self.files.write_rows(self.records.rows, self.records.step_rows)
-        self._write_manifest(status, error)
+        self._record_status(status, error)
 
     def _finish(self) -> None:
         self.counters.wall_s = self._wall()
         if self.records.scalars is not None:
             self.records.scalars.flush()
         self.files.write_rows(self.records.rows, self.records.step_rows)
-        self._write_manifest("done")
+        self._record_status("done")
         checkpoints.remove(self.files)

@@ -44,6 +44,7 @@ SNAPSHOTS = "_snapshots"
 CHECKPOINT = "_checkpoint.pt"  # and its ".sha256" (practicecli.checkpoints)
 CHECKPOINT_PREV = "_checkpoint.prev.pt"
 LOCK = "_lock"
+LAST_CHECKPOINT = "last_checkpoint"  # the manifest's key for the latest checkpoint's cost
 
 EPISODE_SCHEMA = pa.schema(
     [
@@ -110,7 +111,8 @@ class Manifest:
     versions: dict[str, str] = field(default_factory=dict)
     git_commit: str | None = None
     wall_s: float = 0.0  # seconds of wall time over every session of the run
-    last_checkpoint: dict[str, float] = field(default_factory=dict)  # bytes, seconds
+    # the latest checkpoint's bytes and seconds (JSON key ``LAST_CHECKPOINT``)
+    checkpoint_stats: dict[str, float] = field(default_factory=dict)
     updated: str | None = None
     schema_version: int = SCHEMA_VERSION
     extra: dict[str, Any] = field(default_factory=dict, repr=False)
@@ -118,6 +120,9 @@ class Manifest:
 
     @classmethod
     def from_json(cls, obj: dict[str, Any], where: Path | None = None) -> Manifest:
+        obj = dict(obj)
+        if LAST_CHECKPOINT in obj:
+            obj["checkpoint_stats"] = obj.pop(LAST_CHECKPOINT)
         names = {f.name for f in dataclasses.fields(cls)} - {"extra", "dir"}
         known = {k: v for k, v in obj.items() if k in names}
         missing = [k for k in REQUIRED if k not in known]
@@ -132,6 +137,7 @@ class Manifest:
     def to_json(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out.pop("dir")
+        out[LAST_CHECKPOINT] = out.pop("checkpoint_stats")
         return out | out.pop("extra")
 
     def run_spec(self) -> RunSpec:
@@ -241,7 +247,8 @@ class RunDir:
         return sorted(self.snapshots_dir.glob("*.pt")) if self.snapshots_dir.is_dir() else []
 
     # -- writes ---------------------------------------------------------------------
-    def write_manifest(self, manifest: Manifest) -> None:
+    def record(self, manifest: Manifest) -> None:
+        """Write the run's manifest (atomically)."""
         files.write_json(self.manifest_path, manifest.to_json())
 
     def write_rows(self, rows: list[dict[str, Any]], step_rows: list[dict[str, Any]]) -> None:

@@ -54,7 +54,7 @@ def write_run(results, env, method, seed, returns, lengths, reading="careful", e
         "config_hash": spec.config_hash,
         "spec": to_dict(spec),
     }
-    run.write_manifest(store.Manifest.from_json(manifest))
+    run.record(store.Manifest.from_json(manifest))
 
 
 def maze(results, env, method, switches, reading="careful"):
@@ -394,6 +394,4 @@ def test_claim7_judged_on_one_figure_only_is_inconclusive():
     one = report.claim7_combined(["maze8: supported"], {5}, "paper")
     assert one == "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
     both = ["maze8: supported", "breakout: supported"]
-    assert report.claim7_combined(both, {5}, "paper") == (
-        "maze8: supported; breakout: supported"
-    )
+    assert report.claim7_combined(both, {5}, "paper") == ("maze8: supported; breakout: supported")

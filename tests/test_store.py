@@ -75,10 +75,39 @@ def test_read_parquet_of_runs_reads_episode_rows_only(tmp_path):
         step = {"kind": "rl", "phase": 0, "env_step": 7, "grad_step": 1, "loss": 0.5,
                 "epsilon": 1.0}  # fmt: skip
         run.write_rows([row], [step])
-        run.write_manifest(
-            store.Manifest(run.name, "maze8", "base", spec.config_hash, seed, "done")
-        )
+        run.record(store.Manifest(run.name, "maze8", "base", spec.config_hash, seed, "done"))
     df = pd.read_parquet(s.runs)
     assert len(df) == 2 and sorted(df["seed"]) == [0, 1] and "loss" not in df.columns
     assert [m.run_id for m in s.manifests()] == sorted(p.name for p in s.runs.iterdir())
     assert s.run_dir(spec, 1).name == f"maze8-base-{spec.config_hash}-s1"
+
+
+def test_a_manifest_reads_back_what_was_written_and_keeps_unknown_keys(tmp_path):
+    d = store.RunDir(tmp_path / "maze8-base-abc-s0")
+    m = store.Manifest("maze8-base-abc-s0", "maze8", "base", "abc", 0, "running",
+                       checkpoint_stats={"bytes": 10.0, "seconds": 0.5})  # fmt: skip
+    d.record(m)
+    raw = json.loads(d.manifest_path.read_text())
+    assert raw["last_checkpoint"] == {"bytes": 10.0, "seconds": 0.5}  # the JSON key
+    assert "checkpoint_stats" not in raw and "dir" not in raw and "extra" not in raw
+    raw["added_later"] = [1, 2]  # a key a newer version wrote
+    files.write_json(d.manifest_path, raw)
+    back = d.manifest()
+    assert back is not None and back.dir == d.path
+    assert back == store.Manifest.from_json(raw)  # `dir` is not compared
+    assert back.checkpoint_stats == {"bytes": 10.0, "seconds": 0.5}
+    assert back.extra == {"added_later": [1, 2]} and back.to_json() == raw
+
+
+def test_an_old_manifest_reads_as_literal_and_a_truncated_one_is_corrupt(tmp_path):
+    old = {"run_id": "r", "env": "maze8", "method": "base", "config_hash": "h", "seed": 1,
+           "status": "done", "reading": None}  # fmt: skip
+    m = store.Manifest.from_json(old)
+    assert (m.reading, m.profile, m.wall_s, m.episodes) == ("literal", "?", 0.0, 0)
+    d = store.RunDir(tmp_path / "r")
+    files.write_json(d.manifest_path, {"run_id": "r", "status": "done"})
+    with pytest.raises(RunFailure, match=r"corrupt manifest \(no env, method, config_hash, seed\)"):
+        d.manifest()
+    d.manifest_path.write_text("{not json")
+    with pytest.raises(RunFailure, match="not valid JSON"):
+        d.manifest()

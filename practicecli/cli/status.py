@@ -36,7 +36,7 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
             )
         except (KeyError, TypeError, ValueError):
             where = f"phase {c.get('phase', '?')}"
-        ckpt = m.last_checkpoint
+        ckpt = m.checkpoint_stats
         if ckpt and run_dir.checkpoint.exists():
             row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
     if holder is not None:
