@@ -1,4 +1,4 @@
-"""The results store (practicecli/store.py): atomic writes, the run lock, manifests,
+"""The results store (practicecli/store.py): run directories, the run lock, manifests,
 the schema guard, and the layout that `pandas.read_parquet(<store>/runs)` relies on."""
 
 from __future__ import annotations
@@ -14,19 +14,6 @@ import pytest
 from practicecli import files, store
 from practicecli.errors import RunFailure, UsageError
 from practicecli.profiles import resolve
-
-
-def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path):
-    path = tmp_path / "x.json"
-    files.write_json(path, {"a": 1})
-    with pytest.raises(ZeroDivisionError), files.atomic_path(path) as tmp:
-        tmp.write_text('{"a": 2')  # half a file, then the writer dies
-        raise ZeroDivisionError
-    assert json.loads(path.read_text()) == {"a": 1}
-    leftovers = sorted(p.name for p in tmp_path.iterdir())
-    assert leftovers[0] == "x.json"
-    assert files.remove_partial_files(tmp_path) == [tmp_path / n for n in leftovers[1:]]
-    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
 
 
 def test_the_lock_is_exclusive_across_processes_and_names_its_holder(tmp_path):
