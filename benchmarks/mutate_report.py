@@ -46,6 +46,7 @@ def mutants(source: str) -> list[tuple[int, int, str, str]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tests", default="tests/test_report.py")
+    ap.add_argument("--out", default=None, help="Also write the JSON here.")
     args = ap.parse_args()
     original = MODULE.read_text()
     results = []
@@ -67,8 +68,13 @@ def main() -> None:
     finally:
         MODULE.write_text(original)
     survived = [m for m in results if not m["caught"]]
-    print(json.dumps({"mutants": len(results), "caught": len(results) - len(survived),
-                      "survived": survived}))  # fmt: skip
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip()  # fmt: skip
+    summary = {"mutants": len(results), "caught": len(results) - len(survived),
+               "survived": survived, "commit": commit, "tests": args.tests}  # fmt: skip
+    print(json.dumps(summary))
+    if args.out:
+        Path(args.out).write_text(json.dumps(summary, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -85,20 +85,15 @@ def test_epsilon_logged_per_episode_follows_the_reading(smoke_store, tmp_path):
     assert lit["epsilon"].tolist() == pytest.approx([0.99**k for k in range(6)])
 
 
-def test_same_seed_same_rows_twice(tmp_path):
+def test_same_seed_same_rows_twice(tmp_path, smoke_store):
     a = Store(tmp_path / "a")
-    b = Store(tmp_path / "b")
-    for s in (a, b):
-        s.ensure_writable()
-        run_one(smoke("one-step"), 3, s, CPU)
-    ra = a.run_dir(smoke("one-step"), 3).episodes()
-    rb = b.run_dir(smoke("one-step"), 3).episodes()
-    pd.testing.assert_frame_equal(ra, rb)
-    c = Store(tmp_path / "c")
-    c.ensure_writable()
-    run_one(smoke("one-step"), 4, c, CPU)
-    rc = c.run_dir(smoke("one-step"), 4).episodes()
-    assert not ra["return"].equals(rc["return"])
+    a.ensure_writable()
+    run_one(smoke("one-step"), 0, a, CPU)  # seed 0 again, in another store
+    ra = a.run_dir(smoke("one-step"), 0).episodes()
+    pd.testing.assert_frame_equal(ra, rows_of(smoke_store, "one-step"))
+    run_one(smoke("one-step"), 4, a, CPU)
+    rc = a.run_dir(smoke("one-step"), 4).episodes()
+    assert not ra["return"].equals(rc["return"])  # another seed, other rows
 
 
 def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):
@@ -129,14 +124,11 @@ def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
     assert m.counters["episode"] == 6 and m.episodes == 6
 
 
-def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch):
+def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch, smoke_store):
     """Checkpoint in mid-episode, crash later, resume: identical rows; the rows written
     after the checkpoint are rolled back."""
     spec = smoke("iterative")
-    ref = Store(tmp_path / "ref")
-    ref.ensure_writable()
-    run_one(spec, 0, ref, CPU)
-    expected = ref.run_dir(spec, 0).episodes()
+    expected = rows_of(smoke_store, "iterative")  # the same run, uninterrupted
 
     class Stop(Exception):
         pass

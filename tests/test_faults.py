@@ -55,6 +55,7 @@ def verified(path) -> bool:
     return digest.exists() and digest.read_text().strip() == files.file_checksum(path)
 
 
+@pytest.mark.slow  # real runs killed, damaged and resumed: seconds each
 @pytest.mark.parametrize("damage", ["flip", "truncate"])
 def test_corrupt_checkpoint_falls_back_to_the_previous_one(
     damage, cli, tmp_path, monkeypatch, reference
@@ -104,6 +105,7 @@ def test_a_diverging_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
     assert row["state"] == "failed" and "loss became nan" in row["detail"]
 
 
+@pytest.mark.slow  # real runs killed, damaged and resumed: seconds each
 def test_a_full_disk_ends_cleanly_and_the_run_resumes(cli, tmp_path, monkeypatch, reference):
     """ENOSPC halfway through the second checkpoint (end of the first practice)."""
     real_save = torch.save
@@ -137,6 +139,7 @@ def test_a_full_disk_ends_cleanly_and_the_run_resumes(cli, tmp_path, monkeypatch
     pd.testing.assert_frame_equal(episodes(root, "one-step"), episodes(reference.root, "one-step"))
 
 
+@pytest.mark.slow  # real runs killed, damaged and resumed: seconds each
 def test_status_tells_every_state_apart(cli, tmp_path, monkeypatch):
     root = tmp_path / "R"
     assert cli("run", "fig5.5", "--method", "base", *SMOKE, "--results-dir", root).exit_code == 0
