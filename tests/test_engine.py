@@ -91,9 +91,9 @@ def test_same_seed_same_rows_twice(tmp_path, smoke_store):
     run_one(smoke("one-step"), 0, a, CPU)  # seed 0 again, in another store
     ra = a.run_dir(smoke("one-step"), 0).episodes()
     pd.testing.assert_frame_equal(ra, rows_of(smoke_store, "one-step"))
-    run_one(smoke("one-step"), 4, a, CPU)
-    rc = a.run_dir(smoke("one-step"), 4).episodes()
-    assert not ra["return"].equals(rc["return"])  # another seed, other rows
+    run_one(smoke("base"), 4, a, CPU)
+    rc = a.run_dir(smoke("base"), 4).episodes()
+    assert not rc["return"].equals(rows_of(smoke_store, "base")["return"])  # another seed
 
 
 def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):

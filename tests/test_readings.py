@@ -254,6 +254,7 @@ def test_freezing_only_the_q_network(tmp_path):
 # -- rows, greedy evaluation ---------------------------------------------------------------
 
 
+@pytest.mark.slow  # two runs end to end: seconds
 def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_path):
     store = Store(tmp_path)
     store.ensure_writable()

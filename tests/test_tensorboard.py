@@ -72,6 +72,7 @@ def check_against_rows(tb, rows, steps):
         np.testing.assert_allclose(got, want["loss"].to_numpy(), rtol=1e-6)
 
 
+@pytest.mark.slow  # a one-step run with live scalars: seconds
 def test_live_scalars_equal_the_rows(trained):
     _, manifest, board = trained
     assert [p.name for p in board.iterdir()] == [run_name(manifest)]
@@ -84,6 +85,7 @@ def test_live_scalars_equal_the_rows(trained):
     assert min(rates) > 0
 
 
+@pytest.mark.slow  # a one-step run with live scalars: seconds
 def test_export_writes_the_same_scalars_and_never_twice(trained, tmp_path, cli):
     s, manifest, _ = trained
     out = tmp_path / "exported"
