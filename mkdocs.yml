@@ -20,6 +20,7 @@ nav:
   - Atari: atari.md
   - Report of the banked evidence (quick): evidence/report.md
   - Dated pages:
+      - Performance, 2026-12-14/15: performance-2026-12-15.md
       - Quick samples, 2026-12-15/16: results-2026-12-16.md
       - Quick report, 2026-12-16: quick/report.md
       - Quick fig6.1, 2026-12-16: quick/fig6.1.md

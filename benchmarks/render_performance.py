@@ -13,6 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from practicecli import markdown
+
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "out"
 PAGE = HERE.parent / "docs" / "performance.md"
@@ -44,9 +46,7 @@ def _machine(m: dict[str, Any] | None) -> str:
 
 
 def _table(headers: list[str], rows: list[list[Any]]) -> str:
-    out = ["| " + " | ".join(headers) + " |", "|" + " --- |" * len(headers)]
-    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return "\n".join(out)
+    return markdown.table(headers, rows).rstrip("\n")
 
 
 def _section(title: str, source: str, machine: dict[str, Any] | None, body: str) -> str:
