@@ -120,7 +120,7 @@ def main() -> None:
             }
         )
     from practicecli.bench import machine
-    from practicecli.store import git_commit
+    from practicecli.provenance import git_commit
 
     result = {
         "target": args.target,

@@ -27,3 +27,18 @@ def cli():
 
     runner = CliRunner()
     return lambda *args: runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture(scope="session")
+def smoke_store(tmp_path_factory):
+    """Seed 0 of every method on maze8 at the smoke profile, in this process: shared by
+    the tests that only read finished runs (test_engine, test_costs)."""
+    from practicecli.profiles import resolve
+    from practicecli.runner import run_one
+    from practicecli.store import Store
+
+    store = Store(tmp_path_factory.mktemp("smoke-store"))
+    store.ensure_writable()
+    for method in ("base", "one-step", "iterative", "shared"):
+        run_one(resolve("maze8", method, "smoke"), 0, store, torch.device("cpu"))
+    return store

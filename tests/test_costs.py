@@ -52,14 +52,11 @@ def test_step_counts_equal_the_schedules_for_every_env_and_method(profile):
             assert rl == sum(p.amount for p in phases if isinstance(p, Train))
 
 
-@pytest.mark.slow
-def test_step_counts_equal_what_the_engine_did(tmp_path):
-    store = Store(tmp_path)
-    store.ensure_writable()
+def test_step_counts_equal_what_the_engine_did(smoke_store):
+    """The runs the engine made (conftest's smoke store) did what the estimate counts."""
     for method in METHODS:
         spec = resolve("maze8", method, "smoke")
-        run_one(spec, 0, store, torch.device("cpu"))
-        manifest = store.run_dir(spec, 0).manifest()
+        manifest = smoke_store.run_dir(spec, 0).manifest()
         assert manifest is not None
         c = manifest.counters
         n = costs.step_counts(spec)

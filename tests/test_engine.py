@@ -24,15 +24,6 @@ def smoke(method, **overrides):
     return resolve("maze8", method, "smoke", {k: str(v) for k, v in overrides.items()})
 
 
-@pytest.fixture(scope="module")
-def smoke_store(tmp_path_factory):
-    store = Store(tmp_path_factory.mktemp("store"))
-    store.ensure_writable()
-    for method in METHODS:
-        run_one(smoke(method), 0, store, CPU)
-    return store
-
-
 def rows_of(store, method):
     spec = smoke(method)
     return store.run_dir(spec, 0).episodes()

@@ -108,13 +108,28 @@ def assert_same_rows(a: Path, b: Path) -> None:
 
 @pytest.fixture(scope="module")
 def references(tmp_path_factory):
+    """Every method uninterrupted, two processes at a time: each computes with the
+    default thread count of a lone `practice run` like the runs it is compared with, so
+    sharing the cores slows it without changing a row."""
     root = tmp_path_factory.mktemp("reference")
-    out = {}
-    for method, (fig, env, _) in CASES.items():
-        r = practice(fig, env, method, root / method)
-        assert r.returncode == 0, r.stderr
-        out[method] = root / method
-    return out
+    environ = {k: v for k, v in os.environ.items() if k != "PRACTICECLI_FAULT"}
+    methods = list(CASES)
+    for pair in (methods[:2], methods[2:]):
+        logs = {m: (root / f"{m}.log").open("w") for m in pair}  # no pipe to fill up
+        procs = {
+            m: subprocess.Popen(
+                command(CASES[m][0], CASES[m][1], m, root / m),
+                env=environ,
+                stdout=subprocess.DEVNULL,
+                stderr=logs[m],
+            )
+            for m in pair
+        }
+        for m, proc in procs.items():
+            proc.wait(timeout=600)
+            logs[m].close()
+            assert proc.returncode == 0, (m, (root / f"{m}.log").read_text()[-2000:])
+    return {m: root / m for m in methods}
 
 
 @pytest.mark.parametrize("method", list(CASES))

@@ -6,12 +6,12 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
 
-from practicecli import analysis, experiments, figures, files, markdown, readings, store
+from practicecli import experiments, files, markdown, readings, store
 from practicecli.cli.common import (
     Profile,
     ReadingOpt,
@@ -29,6 +29,9 @@ from practicecli.cli.common import (
 from practicecli.config import METHODS
 from practicecli.errors import PracticeError, UsageError
 from practicecli.overrides import parse_overrides
+
+if TYPE_CHECKING:  # imported where used: matplotlib and scipy cost a second per command
+    from practicecli import analysis
 
 
 @app.command("readings")
@@ -142,6 +145,8 @@ def plot(
     reading (files of a reading other than the default are named fig-READING)."""
     if profile is not None:
         check_profile(profile)
+    from practicecli import figures
+
     overrides = parse_overrides(set_ or [])
     figs = experiments.expand_targets(targets)
     results = store.Store(results_dir)
@@ -227,6 +232,7 @@ def _find_compare_runs(
     reading_list: list[readings.Reading],
 ) -> dict[str, list[list[analysis.MethodRuns]]]:
     """Finished runs per environment: one group of the named methods per reading."""
+    from practicecli import analysis
     from practicecli.config import ENVS
 
     envs = [env] if env else list(ENVS)
@@ -292,6 +298,7 @@ def compare(
             raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
     if fmt not in ("table", "json", "csv", "markdown"):
         raise UsageError(f"--format {fmt}: unknown (valid: table, json, csv, markdown)")
+    from practicecli import analysis
     from practicecli.config import ENVS
 
     if env is not None and env not in ENVS:
@@ -376,7 +383,9 @@ def aggregate(
         list[str] | None, typer.Argument(metavar="TARGET", help="Figure ids, or all.")
     ] = None,
     results_dir: ResultsDir = Path("results"),
-    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
     reading: ReadingOpt = None,
 ) -> None:
     """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
@@ -405,7 +414,9 @@ def report(
             "on stdout unless --output is given too).",
         ),
     ] = None,
-    profile: Annotated[str | None, typer.Option("--profile")] = None,
+    profile: Annotated[
+        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
+    ] = None,
     reading: ReadingOpt = None,
 ) -> None:
     """A markdown report: each claim of the thesis with our numbers and a verdict."""
