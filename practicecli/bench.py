@@ -224,6 +224,7 @@ def bench_practice(
             row["peak_rss_bytes"] = _peak_rss_bytes()
             if device.type == "cuda":
                 row["peak_cuda_bytes"] = torch.cuda.max_memory_allocated()
+        row["machine"] = machine()
         out.append(row)
     return out
 

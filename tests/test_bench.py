@@ -26,6 +26,7 @@ def test_bench_practice_slice_equals_full_head(cli):
     assert row["plain_updates_per_s"] > 0  # full head, PyTorch's default Adam
     ratio = row["taken_updates_per_s"] / row["plain_updates_per_s"]
     assert row["taken_vs_plain"] == round(ratio, 2)
+    assert {"cpu", "cores", "threads", "torch", "date"} <= set(row["machine"])  # its machine
 
 
 def test_bench_bad_env_is_a_usage_error(cli):
