@@ -205,15 +205,21 @@ def render() -> str:
                 ),
             )
         )
-    mem = _rows(OUT / "memory.json")
-    if mem:
+    for path in [OUT / "memory.json", *sorted(OUT.glob("memory_before_*.json"))]:
+        mem = _rows(path)
+        if not mem:
+            continue
         r = mem[0]
-        key = next(k for k in r if k.startswith("run_all_"))
+        commit = path.stem.removeprefix("memory_before_") if path.stem != "memory" else ""
+        title = f"Peak resident memory, before the fix (commit {commit})" if commit else (
+            "Peak resident memory"
+        )
+        key = next(k for k in r if k.startswith("run_all_") and k.endswith("_gb"))
         rows = [[k, f"{v / 1e9:.2f} GB"] for k, v in r["single_run_peak_bytes"].items()]
         rows.append([key.removesuffix("_peak_gb").replace("_", " "), f"{r[key]} GB"])
         parts.append(
             _section(
-                "Peak resident memory",
+                title,
                 "practice bench memory --json",
                 r.get("machine"),
                 _table(["what", "peak RSS"], rows)
