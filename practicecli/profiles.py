@@ -99,10 +99,13 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
             checkpoint_interval_s=120.0,
         )
     if profile == "smoke" and maze:
+        # maze16's 160x160 input makes a 16,384 x 512 dense layer, four times maze8's,
+        # so every update costs about four times as much: its smoke games are half as long
+        cap = 20 if spec.env.id == "maze16" else 40
         return dataclasses.replace(
             spec,
             profile=profile,
-            env=dataclasses.replace(spec.env, max_episode_steps=40),
+            env=dataclasses.replace(spec.env, max_episode_steps=cap),
             practice=dataclasses.replace(
                 spec.practice, memory_size=200, initial_steps=4, iteration_steps=2
             ),

@@ -36,11 +36,17 @@ ATARI_STATES = 256  # states of random play on Atari
 def linear_cka(x: np.ndarray, y: np.ndarray) -> float:
     """Linear centred kernel alignment of two (n, features) activation matrices
     (Kornblith et al., 2019): 1 for representations equal up to rotation and scale."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
     x = x - x.mean(axis=0, keepdims=True)
     y = y - y.mean(axis=0, keepdims=True)
-    num = np.linalg.norm(y.T @ x, "fro") ** 2
-    den = np.linalg.norm(x.T @ x, "fro") * np.linalg.norm(y.T @ y, "fro")
-    return float(num / den) if den > 0 else float("nan")
+    # ||Y'X||_F^2 = <XX', YY'>_F and ||X'X||_F = ||XX'||_F: the n x n Gram matrices
+    # give the same value as the feature-space form at a fraction of the cost when the
+    # features (12,800 for conv 1) far outnumber the states (256).
+    kx, ky = x @ x.T, y @ y.T
+    num = float((kx * ky).sum())
+    den = float(np.linalg.norm(kx, "fro") * np.linalg.norm(ky, "fro"))
+    return num / den if den > 0 else float("nan")
 
 
 def filter_dissimilarity(a: np.ndarray, b: np.ndarray) -> np.ndarray:

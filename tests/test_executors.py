@@ -153,7 +153,9 @@ def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(tmp_path
     checkpoints and its worker exits, no lock is left held; the rerun resumes both."""
     root = tmp_path / "R"
     three = [a if a != "2" else "3" for a in BASE]  # seed 2 waits, queued in the pool
-    args = [*three, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=20"]
+    # 10 episodes (about 15 s a run): each signal is sent as soon as both engines run,
+    # and an orphaned worker notices within a second, so neither run can finish first
+    args = [*three, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=10"]
     _signal_the_driver_mid_run(args, root / "runs", "SIGINT")
     _signal_the_driver_mid_run(args, root / "runs", "SIGKILL")  # after resuming once
     assert len(list((root / "runs").glob("maze8-*"))) == 2  # seed 2 was never started
@@ -164,7 +166,7 @@ def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(tmp_path
     assert len(runs) == 3
     for d in runs:
         assert json.loads((d / "_manifest.json").read_text())["status"] == "done"
-        assert len(pd.read_parquet(d / "episodes.parquet")) == 20
+        assert len(pd.read_parquet(d / "episodes.parquet")) == 10
 
 
 def free_port() -> int:

@@ -89,6 +89,19 @@ def test_linear_cka_hand_values():
     a = np.array([[1.0], [-1.0], [1.0], [-1.0]])
     b = np.array([[1.0], [1.0], [-1.0], [-1.0]])
     assert linear_cka(a, b) == pytest.approx(0.0)
+    # by hand: centred x = (-1, 0, 1); Y'X = (0, 1), so the numerator is 1; ||X'X|| = 2,
+    # ||Y'Y|| = ||[[2/3, -1/3], [-1/3, 2/3]]|| = sqrt(10)/3: CKA = 3 / (2 sqrt(10))
+    x3 = np.array([[0.0], [1.0], [2.0]])
+    y3 = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert linear_cka(x3, y3) == pytest.approx(3 / (2 * np.sqrt(10)))
+    assert linear_cka(y3, x3) == pytest.approx(3 / (2 * np.sqrt(10)))
+    # more features than states (conv 1: 12,800 features, 256 states): the same value
+    # as the feature-space form ||Y'X||^2 / (||X'X|| ||Y'Y||)
+    wide_x, wide_y = rng.normal(size=(8, 300)), rng.normal(size=(8, 200))
+    wx, wy = wide_x - wide_x.mean(0), wide_y - wide_y.mean(0)
+    norm = np.linalg.norm
+    direct = norm(wy.T @ wx) ** 2 / (norm(wx.T @ wx) * norm(wy.T @ wy))
+    assert linear_cka(wide_x, wide_y) == pytest.approx(direct)
 
 
 def test_filter_dissimilarity_hand_values():
