@@ -361,8 +361,9 @@ def test_oracle_command_json(cli):
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert set(data) == {"maze8", "maze16"}
+    assert data["maze8"]["cap"] == 40 and data["maze16"]["cap"] == 20  # smoke's move caps
     for d in data.values():
-        assert d["reading"] == "careful" and len(d["expected_return"]) == 6 and d["cap"] == 40
+        assert d["reading"] == "careful" and len(d["expected_return"]) == 6
         assert d["first_threshold_episode"] is None  # 6 episodes: no full 10-episode window
     bad = cli("oracle", "fig5.7")
     assert bad.exit_code == 2 and "not a maze figure" in bad.output
