@@ -31,14 +31,38 @@ def cli():
 
 @pytest.fixture(scope="session")
 def smoke_store(tmp_path_factory):
-    """Seed 0 of every method on maze8 at the smoke profile, in this process: shared by
-    the tests that only read finished runs (test_engine, test_costs)."""
+    """maze8 at the smoke profile, made once in this process: seeds 0 and 1 of base and
+    one-step (fig5.5's methods: the CLI's compare, plot and report tests read them) and
+    seed 0 of iterative and shared. Tests that only read finished runs share it; a test
+    that writes into a store copies runs out of it first (``copy_smoke_runs``)."""
     from practicecli.profiles import resolve
     from practicecli.runner import run_one
     from practicecli.store import Store
 
     store = Store(tmp_path_factory.mktemp("smoke-store"))
     store.ensure_writable()
-    for method in ("base", "one-step", "iterative", "shared"):
-        run_one(resolve("maze8", method, "smoke"), 0, store, torch.device("cpu"))
+    for method, seeds in (("base", (0, 1)), ("one-step", (0, 1)), ("iterative", (0,)),
+                          ("shared", (0,))):  # fmt: skip
+        for seed in seeds:
+            run_one(resolve("maze8", method, "smoke"), seed, store, torch.device("cpu"))
     return store
+
+
+@pytest.fixture(scope="session")
+def copy_smoke_runs(smoke_store):
+    """``copy(root, methods, seeds)``: the smoke store's finished runs of those methods
+    and seeds, copied as they are into a store at ``root`` of a test's own."""
+    import shutil
+
+    from practicecli.store import Store
+
+    def copy(root, methods, seeds=(0,)):
+        dest = Store(root)
+        dest.ensure_writable()
+        for m in smoke_store.manifests():
+            if m.method in methods and m.seed in seeds:
+                assert m.dir is not None
+                shutil.copytree(m.dir, dest.runs / m.dir.name)
+        return dest
+
+    return copy

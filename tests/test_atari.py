@@ -157,10 +157,21 @@ def test_everything_from_smoke_runs(cli, tmp_path):
     r = cli("aggregate", "all", "--results-dir", res)
     assert r.exit_code == 0, r.output
     curves = [f.id for f in experiments.FIGURES.values() if f.kind in ("reward", "epsilon")]
+    train = df[df["kind"] == "train"]
     for fid in curves:
         agg = pd.read_parquet(tmp_path / "r" / "aggregate" / f"{fid}.parquet")
-        # before a seed's first game ends it has no point on the grid yet
-        assert agg["n_seeds"].max() == 2 and agg["n_seeds"].min() >= 0
+        for spec in experiments.get_figure(fid).specs("smoke"):
+            a = agg[(agg["env"] == spec.env.id) & (agg["method"] == spec.method)]
+            rows = train[train["config_hash"] == spec.config_hash]
+            assert len(a) and len(rows), (fid, spec.env.id, spec.method)
+            # a seed counts at x from its first logged point (the end of its first
+            # episode or game) to its last: by hand from the episode rows
+            by_episode = (a["x_unit"] == "episodes").all()
+            col = "episode" if by_episode else "env_step"
+            first, last = rows.groupby("seed")[col].min(), rows.groupby("seed")[col].max()
+            xs = a["x"].to_numpy() - (1 if by_episode else 0)  # episode x is 1-based
+            want = [int(((first <= x) & (x <= last)).sum()) for x in xs]
+            assert a["n_seeds"].tolist() == want, (fid, spec.env.id, spec.method)
         both = agg[agg["n_seeds"] == 2]
         assert len(both) and (both["ci_low"] <= both["ci_high"] + 1e-9).all()
 

@@ -19,18 +19,16 @@ SMOKE = ["--profile", "smoke", "--device", "cpu"]
 
 
 @pytest.fixture(scope="module")
-def written(tmp_path_factory):
-    """A store with a finished smoke run of maze8/base, and its figure drawn."""
+def written(tmp_path_factory, copy_smoke_runs):
+    """A store with a finished smoke run of maze8/base (the session's, copied), and a
+    figure drawn."""
     from typer.testing import CliRunner
 
     from practicecli.cli import app
 
     root = tmp_path_factory.mktemp("written")
     runner = CliRunner()
-    r = runner.invoke(
-        app, ["run", "fig5.5", "--method", "base", *SMOKE, "--results-dir", str(root / "R")]
-    )
-    assert r.exit_code == 0, r.output
+    copy_smoke_runs(root / "R", ("base",))
     r = runner.invoke(app, ["plot", "table5.1", "--figures-dir", str(root / "F")])
     assert r.exit_code == 0, r.output
     return root

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import typing
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
 from practicecli.cli import app
+from practicecli.config import RunSpec
 
 runner = CliRunner()
 
@@ -18,32 +21,26 @@ def invoke(*args):
 
 
 @pytest.fixture(scope="module")
-def smoke_results(tmp_path_factory):
+def smoke_results(tmp_path_factory, copy_smoke_runs):
+    """fig5.5 at the smoke profile, seeds 0 and 1: the session's runs, copied."""
     root = tmp_path_factory.mktemp("cli")
-    r = invoke(
-        "run",
-        "fig5.5",
-        "--seeds",
-        2,
-        "--profile",
-        "smoke",
-        "--results-dir",
-        root / "R",
-        "--device",
-        "cpu",
-    )
-    assert r.exit_code == 0, r.output
+    copy_smoke_runs(root / "R", ("base", "one-step"), (0, 1))
     return root
 
 
-def test_run_writes_rows_for_both_methods_and_seeds(smoke_results):
-    df = pd.read_parquet(smoke_results / "R" / "runs")
+def test_run_writes_rows_for_both_methods_and_seeds(tmp_path):
+    r = invoke("run", "fig5.5", "--seeds", 2, "--profile", "smoke", "--device", "cpu",
+               "--results-dir", tmp_path, "--set", "schedule.rl_budget=2")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert r.output.count("│ done") == 4  # the summary table: every run finished
+    df = pd.read_parquet(tmp_path / "runs")
     assert sorted(df.groupby(["method", "seed"]).size().index.tolist()) == [
         ("base", 0),
         ("base", 1),
         ("one-step", 0),
         ("one-step", 1),
     ]
+    assert (df.groupby(["method", "seed"])["episode"].max() == 1).all()  # 2 episodes each
 
 
 def test_rerun_skips_finished_runs(smoke_results):
@@ -102,7 +99,13 @@ def test_compare_json(smoke_results):
     rows = json.loads(r.output)
     assert [row["method"] for row in rows] == ["base", "one-step"]
     assert rows[0]["seeds"] == 2
-    assert rows[0]["p_improvement_vs_first"] == 0.5  # a method against itself
+    # final = mean return of the last 10% of the budget (6 episodes: the last one); P(one-step
+    # > base) + half the ties, over the 2 x 2 pairs of seeds, by hand from the rows
+    df = pd.read_parquet(smoke_results / "R" / "runs")
+    last = df[df["kind"] == "train"].sort_values("episode").groupby(["method", "seed"]).last()
+    b, o = last.loc["base", "return"].tolist(), last.loc["one-step", "return"].tolist()
+    want = sum((x > y) + 0.5 * (x == y) for x in o for y in b) / 4
+    assert rows[1]["p_improvement_vs_first"] == pytest.approx(want)
     assert rows[1]["env_interactions"] == rows[1]["env_steps"] + 200
 
 
@@ -118,21 +121,34 @@ def test_aggregate_and_report(smoke_results):
     assert "shrunk profile `smoke`" in r.output
 
 
+def spec_keys(cls: type, prefix: str = "") -> list[str]:
+    """Every leaf field of a spec dataclass as a dotted key, from the class alone."""
+    hints = typing.get_type_hints(cls)
+    out: list[str] = []
+    for f in dataclasses.fields(cls):
+        t = hints[f.name]
+        if dataclasses.is_dataclass(t):
+            out += spec_keys(t, f"{prefix}{f.name}.")
+        else:
+            out.append(f"{prefix}{f.name}")
+    return out
+
+
 def test_show_prints_keys_that_set_accepts():
     r = invoke("show", "fig5.5", "--profile", "quick")
     assert r.exit_code == 0
-    lines = [ln for ln in r.output.splitlines() if " = " in ln]
-    assert "dqn.lr = 0.001" in lines and "schedule.rl_budget = 100" in lines
-    # every printed key and value is accepted back by --set, and leaves the hash unchanged
-    sets = [
-        a
-        for ln in lines[:39]
-        if not ln.startswith(("env.id", "method"))
-        for a in ("--set", ln.replace(" = ", "="))
-    ]
+    first = r.output.split("\n\n")[0].splitlines()  # the base spec's block
+    pairs = dict(ln.split(" = ", 1) for ln in first[1:])
+    assert list(pairs) == spec_keys(RunSpec)  # every field of the spec, in its order
+    assert pairs["dqn.lr"] == "0.001" and pairs["schedule.rl_budget"] == "100"
+    # every printed value is accepted back by --set and leaves both specs' hashes alone;
+    # the target fixes env.id and method, --reading the reading
+    fixed = {"env.id", "method", "reading"}
+    sets = [a for k, v in pairs.items() if k not in fixed for a in ("--set", f"{k}={v}")]
     r2 = invoke("show", "fig5.5", "--profile", "quick", *sets)
     assert r2.exit_code == 0, r2.output
-    assert r2.output.splitlines()[0] == r.output.splitlines()[0]
+    heads = [ln for ln in r.output.splitlines() if ln.startswith("# ")]
+    assert len(heads) == 2 and [ln for ln in r2.output.splitlines() if ln.startswith("# ")] == heads
 
 
 def test_set_changes_the_config_hash():

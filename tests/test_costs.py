@@ -6,14 +6,11 @@ from __future__ import annotations
 import json
 
 import pytest
-import torch
 
 from practicecli import costs
 from practicecli.config import ENVS, METHODS, PROFILES
 from practicecli.methods import Collect, Practice, Train, build_schedule
 from practicecli.profiles import resolve
-from practicecli.runner import run_one
-from practicecli.store import Store
 
 
 def test_step_counts_by_hand():
@@ -99,11 +96,11 @@ def test_steps_per_episode_follow_the_reading_and_scale_with_the_cap():
     assert spe("maze16", 500, table, "careful") == 500.0  # nothing known: the cap
 
 
-def test_episode_lengths_are_measured_from_finished_runs_and_saved(tmp_path, monkeypatch):
-    s = Store(tmp_path / "r")
-    s.ensure_writable()
+def test_episode_lengths_are_measured_from_finished_runs_and_saved(
+    tmp_path, monkeypatch, copy_smoke_runs
+):
+    s = copy_smoke_runs(tmp_path / "r", ("base",))  # seed 0 under the default reading
     spec = resolve("maze8", "base", "smoke", None, "eps-per-step")
-    run_one(spec, 0, s, torch.device("cpu"))
     rows = s.run_dir(spec, 0).episodes()
     train = rows[rows["kind"] == "train"]
     (got,) = costs.episode_lengths(s)

@@ -45,7 +45,7 @@ def test_rows_follow_the_results_contract(smoke_store):
     ):
         assert col in df.columns
     assert sorted(df["method"].unique()) == sorted(METHODS)
-    assert (df.groupby("method").size() == 6).all()  # the smoke budget: 6 episodes each
+    assert (df.groupby(["method", "seed"]).size() == 6).all()  # smoke: 6 episodes each
 
 
 def test_env_interactions_accounting(smoke_store):
@@ -65,6 +65,7 @@ def test_epsilon_logged_per_episode_follows_the_reading(smoke_store, tmp_path):
     # 0.99 ** (the RL steps before that step), never below 0.01
     df = rows_of(smoke_store, "base")
     want = [max(0.01, 0.99 ** (s - 1)) for s in df["env_step"]]
+    assert want[0] == pytest.approx(0.99 ** (df["length"].iloc[0] - 1))  # the first episode's
     assert df["epsilon"].tolist() == pytest.approx(want)
     assert df["epsilon"].iloc[-1] < 0.99**5  # per step, it falls faster than per episode
     # literal: Table 5.1 as printed, 0.99 ** episode
@@ -82,9 +83,8 @@ def test_same_seed_same_rows_twice(tmp_path, smoke_store):
     run_one(smoke("one-step"), 0, a, CPU)  # seed 0 again, in another store
     ra = a.run_dir(smoke("one-step"), 0).episodes()
     pd.testing.assert_frame_equal(ra, rows_of(smoke_store, "one-step"))
-    run_one(smoke("base"), 4, a, CPU)
-    rc = a.run_dir(smoke("base"), 4).episodes()
-    assert not rc["return"].equals(rows_of(smoke_store, "base")["return"])  # another seed
+    seed1 = smoke_store.run_dir(smoke("base"), 1).episodes()
+    assert not seed1["return"].equals(rows_of(smoke_store, "base")["return"])  # another seed
 
 
 def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):

@@ -163,19 +163,6 @@ def test_epsilon_per_episode_and_per_step_tables():
         assert epsilon_array(cfg, 3, steps) == pytest.approx([epsilon(cfg, 3, n) for n in steps])
 
 
-def test_engine_logs_the_per_step_epsilon(tmp_path):
-    spec = smoke("base", "eps-per-step")
-    store = Store(tmp_path)
-    store.ensure_writable()
-    run_one(spec, 0, store, CPU)
-    df = store.run_dir(spec, 0).episodes()
-    # The row's ε is that of the episode's last action, taken after env_step - 1 RL
-    # steps: max(0.01, 0.99^(env_step - 1)).
-    want = [max(0.01, 0.99 ** (n - 1)) for n in df["env_step"]]
-    assert want[0] == pytest.approx(0.99 ** (df["length"].iloc[0] - 1))
-    assert df["epsilon"].tolist() == pytest.approx(want)
-
-
 # -- target sync, RMSprop, freezing ----------------------------------------------------------
 
 
