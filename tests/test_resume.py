@@ -106,48 +106,66 @@ def assert_same_rows(a: Path, b: Path) -> None:
         pd.testing.assert_frame_equal(ra[name], rb[name], check_exact=True)
 
 
-@pytest.fixture(scope="module")
-def references(tmp_path_factory):
-    """Every method uninterrupted, two processes at a time: each computes with the
-    default thread count of a lone `practice run` like the runs it is compared with, so
-    sharing the cores slows it without changing a row."""
-    root = tmp_path_factory.mktemp("reference")
+def _reference(method: str, root: Path) -> Path:
+    """``method`` uninterrupted, in a store of its own under ``root``."""
     environ = {k: v for k, v in os.environ.items() if k != "PRACTICECLI_FAULT"}
-    methods = list(CASES)
-    for pair in (methods[:2], methods[2:]):
-        logs = {m: (root / f"{m}.log").open("w") for m in pair}  # no pipe to fill up
-        procs = {
-            m: subprocess.Popen(
-                command(CASES[m][0], CASES[m][1], m, root / m),
-                env=environ,
-                stdout=subprocess.DEVNULL,
-                stderr=logs[m],
-            )
-            for m in pair
-        }
-        for m, proc in procs.items():
-            proc.wait(timeout=600)
-            logs[m].close()
-            assert proc.returncode == 0, (m, (root / f"{m}.log").read_text()[-2000:])
-    return {m: root / m for m in methods}
+    fig, env, _ = CASES[method]
+    with (root / f"{method}.log").open("w") as log:  # no pipe to fill up
+        proc = subprocess.run(
+            command(fig, env, method, root / method),
+            env=environ,
+            stdout=subprocess.DEVNULL,
+            stderr=log,
+            timeout=600,
+        )
+    assert proc.returncode == 0, (method, (root / f"{method}.log").read_text()[-2000:])
+    return root / method
+
+
+def _killed(method: str, store: Path) -> list[subprocess.CompletedProcess[str]]:
+    """Every attempt of ``method``'s case, each signalled at its fault, then the last
+    one left to finish: the processes, in order."""
+    fig, env, attempts = CASES[method]
+    done = [practice(fig, env, method, store, fault) for fault, _, _ in attempts]
+    return [*done, practice(fig, env, method, store)]
+
+
+@pytest.fixture(scope="module")
+def resumed(tmp_path_factory):
+    """Every method uninterrupted (the references) and stopped at its case's points,
+    two processes at a time. Each computes with the default thread count of a lone
+    `practice run`, like the runs it is compared with, so sharing the cores slows it
+    without changing a row; running the chains side by side overlaps their imports and
+    start-ups. Returns {method: (reference store, killed store, processes)}."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    root = tmp_path_factory.mktemp("resume")
+    (root / "reference").mkdir()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        refs = {m: pool.submit(_reference, m, root / "reference") for m in CASES}
+        chains = {m: pool.submit(_killed, m, root / "killed" / m) for m in CASES}
+        return {m: (refs[m].result(), root / "killed" / m, chains[m].result()) for m in CASES}
+
+
+@pytest.fixture(scope="module")
+def references(resumed):
+    return {m: ref for m, (ref, _, _) in resumed.items()}
 
 
 @pytest.mark.parametrize("method", list(CASES))
-def test_killed_and_interrupted_at_every_kind_of_point_resume_exactly(method, references, tmp_path):
-    fig, env, attempts = CASES[method]
-    store = tmp_path / "killed"
-    for fault, resumes, rc in attempts:
-        r = practice(fig, env, method, store, fault)
+def test_killed_and_interrupted_at_every_kind_of_point_resume_exactly(method, resumed):
+    ref, store, procs = resumed[method]
+    *stopped, last = procs
+    for (fault, resumes, rc), r in zip(CASES[method][2], stopped, strict=True):
         assert r.returncode == rc, (fault, r.returncode, r.stderr[-2000:])
         assert ("resuming" in r.stderr) == resumes, (fault, r.stderr[-2000:])
         if rc == INT:
-            last = r.stderr.strip().splitlines()[-1]
-            assert last.startswith("interrupted by SIGINT:"), last
-            assert "rerun the same command to resume" in last
-    r = practice(fig, env, method, store)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert "resuming" in r.stderr
-    assert_same_rows(references[method], store)
+            line = r.stderr.strip().splitlines()[-1]
+            assert line.startswith("interrupted by SIGINT:"), line
+            assert "rerun the same command to resume" in line
+    assert last.returncode == 0, last.stderr[-2000:]
+    assert "resuming" in last.stderr
+    assert_same_rows(ref, store)
     (run,) = (store / "runs").iterdir()
     assert not list(run.glob(".*.tmp*")), "a partial checkpoint was left behind"
     assert not (run / "_checkpoint.pt").exists()  # a finished run keeps no checkpoint
@@ -264,10 +282,17 @@ def test_a_run_started_in_a_one_thread_worker_resumes_alone_with_one_thread(tmp_
     mid-training; it is then resumed as the only run (in the driver, which would use
     every core): it computes with the 1 thread it started with, and every row equals an
     uninterrupted 1-thread run's."""
+    from concurrent.futures import ThreadPoolExecutor
+
     ref, store = tmp_path / "ref", tmp_path / "store"
-    r = _run_cli(ref, "--seeds", "1", "--workers", "1", "--threads-per-run", "1")
-    assert r.returncode == 0, r.stderr
-    r = _run_cli(store, "--seeds", "1", "--workers", "2", fault="CHECKPOINT@train:50,KILL@train:70")
+    with ThreadPoolExecutor(max_workers=1) as pool:  # the reference beside the killed run
+        uninterrupted = pool.submit(
+            _run_cli, ref, "--seeds", "1", "--workers", "1", "--threads-per-run", "1"
+        )
+        r = _run_cli(
+            store, "--seeds", "1", "--workers", "2", fault="CHECKPOINT@train:50,KILL@train:70"
+        )
+        assert uninterrupted.result().returncode == 0, uninterrupted.result().stderr
     assert r.returncode == 1 and "worker process died" in r.stderr, r.stderr
     (manifest,) = (store / "runs").glob("*-s0/_manifest.json")
     import json
