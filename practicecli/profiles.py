@@ -24,6 +24,10 @@ from practicecli.errors import UsageError
 from practicecli.overrides import apply_overrides
 from practicecli.readings import Reading
 
+# Smoke games' move caps. maze16's 160x160 input makes a 16,384 x 512 dense layer, four
+# times maze8's, so each of its updates costs about four times as much: half as long.
+SMOKE_MAZE_CAP = {"maze8": 40, "maze16": 20}
+
 
 def paper_spec(env: str, method: str) -> RunSpec:
     """The thesis's numbers for one environment and method (SPEC.md's table)."""
@@ -99,13 +103,10 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
             checkpoint_interval_s=120.0,
         )
     if profile == "smoke" and maze:
-        # maze16's 160x160 input makes a 16,384 x 512 dense layer, four times maze8's,
-        # so every update costs about four times as much: its smoke games are half as long
-        cap = 20 if spec.env.id == "maze16" else 40
         return dataclasses.replace(
             spec,
             profile=profile,
-            env=dataclasses.replace(spec.env, max_episode_steps=cap),
+            env=dataclasses.replace(spec.env, max_episode_steps=SMOKE_MAZE_CAP[spec.env.id]),
             practice=dataclasses.replace(
                 spec.practice, memory_size=200, initial_steps=4, iteration_steps=2
             ),
