@@ -21,6 +21,8 @@ chain_a() {
   run fig5.10 --env maze8 --method iterative --seeds 2 --reading literal
   run fig5.10 --env maze8 --method iterative --seeds 2 --reading literal \
     --set practice.iteration_steps=0
+  run fig5.10 --env maze8 --method iterative --seeds 2 --reading literal \
+    --set schedule.iteration_frozen=
   run fig5.5 --seeds 8 --reading literal --method base
 }
 chain_b() {
