@@ -129,13 +129,19 @@ def test_practice_target_on_stacks(tmp_path, target):
 
 
 @pytest.mark.slow
-def test_everything_from_smoke_runs(cli, tmp_path):
-    """`run all` (2 seeds, smoke), then `aggregate all`, `plot all` and `report`: every
-    figure and table, the aggregate files, and seven verdicts."""
+def test_everything_from_smoke_runs(cli, tmp_path, copy_smoke_runs):
+    """`run all` (2 seeds, smoke) on a store that already holds five of its maze8 runs,
+    then `aggregate all`, `plot all` and `report`: the finished runs are kept as they
+    are, and every figure and table, the aggregate files, and seven verdicts come out."""
     res = str(tmp_path / "r")
+    held = copy_smoke_runs(tmp_path / "r", ("base", "one-step", "iterative"), (0, 1)).runs
+    before = {d.name: (d / "episodes.parquet").read_bytes() for d in held.iterdir()}
+    assert len(before) == 5  # base and one-step seeds 0-1, iterative seed 0
     run = ["run", "all", "--seeds", "2", "--profile", "smoke", "--device", "cpu"]
     r = cli(*run, "--results-dir", res, "--workers", 2)  # both cores: 1 thread per run
     assert r.exit_code == 0, r.output
+    for name, data in before.items():  # skipped, not run again
+        assert (tmp_path / "r" / "runs" / name / "episodes.parquet").read_bytes() == data
     df = pd.read_parquet(tmp_path / "r" / "runs")
     atari = ["fig5.6", "fig5.7", "fig5.8", "fig5.9", "fig5.11", "fig5.12", "fig5.13"]
     want = {(e, m) for f in atari for e, m in experiments.get_figure(f).run_keys()}

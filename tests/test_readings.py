@@ -272,12 +272,12 @@ def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_pat
 
 
 @pytest.mark.slow
-def test_compare_keeps_readings_apart(tmp_path, cli):
+def test_compare_keeps_readings_apart(tmp_path, cli, copy_smoke_runs):
     r = tmp_path / "r"
-    for name in ("literal", "eps-per-step"):
-        res = cli("run", "fig5.5", "--profile", "smoke", "--reading", name,
-                  "--results-dir", r, "--device", "cpu")  # fmt: skip
-        assert res.exit_code == 0, res.output
+    copy_smoke_runs(r, ("base", "one-step"))  # seed 0 under the default, eps-per-step
+    res = cli("run", "fig5.5", "--profile", "smoke", "--reading", "literal",
+              "--results-dir", r, "--device", "cpu")  # fmt: skip
+    assert res.exit_code == 0, res.output
     res = cli("compare", "base", "one-step", "--results-dir", r, "--profile", "smoke",
               "--reading", "literal", "--reading", "eps-per-step", "--format", "json")  # fmt: skip
     assert res.exit_code == 0, res.output

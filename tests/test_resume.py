@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pandas as pd
@@ -81,6 +82,10 @@ CASES = {
 def command(fig: str, env: str, method: str, results: Path, *extra: str) -> list[str]:
     cmd = [sys.executable, "-m", "practicecli", "run", fig, "--env", env, "--method", method]
     cmd += ["--set", "checkpoint_phase_ends=costly"]  # smoke's default is none
+    # One torch thread: the tests run two of these processes at a time on two cores,
+    # and two 2-thread processes would oversubscribe them (the rows only need both
+    # sides of a comparison to use the same count; another test covers the count).
+    cmd += ["--threads-per-run", "1"]
     return [*cmd, "--profile", "smoke", "--device", "cpu", "--results-dir", str(results), *extra]
 
 
@@ -133,12 +138,8 @@ def _killed(method: str, store: Path) -> list[subprocess.CompletedProcess[str]]:
 @pytest.fixture(scope="module")
 def resumed(tmp_path_factory):
     """Every method uninterrupted (the references) and stopped at its case's points,
-    two processes at a time. Each computes with the default thread count of a lone
-    `practice run`, like the runs it is compared with, so sharing the cores slows it
-    without changing a row; running the chains side by side overlaps their imports and
-    start-ups. Returns {method: (reference store, killed store, processes)}."""
-    from concurrent.futures import ThreadPoolExecutor
-
+    two processes at a time, each with one torch thread like the runs it is compared
+    with. Returns {method: (reference store, killed store, processes)}."""
     root = tmp_path_factory.mktemp("resume")
     (root / "reference").mkdir()
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -282,8 +283,6 @@ def test_a_run_started_in_a_one_thread_worker_resumes_alone_with_one_thread(tmp_
     mid-training; it is then resumed as the only run (in the driver, which would use
     every core): it computes with the 1 thread it started with, and every row equals an
     uninterrupted 1-thread run's."""
-    from concurrent.futures import ThreadPoolExecutor
-
     ref, store = tmp_path / "ref", tmp_path / "store"
     with ThreadPoolExecutor(max_workers=1) as pool:  # the reference beside the killed run
         uninterrupted = pool.submit(
@@ -312,9 +311,10 @@ def test_a_compiled_run_resumes_compiled(tmp_path):
     command says --compile off; its rows equal an uninterrupted compiled run's."""
     ref, store = tmp_path / "ref", tmp_path / "store"
     one = ("--seeds", "1", "--workers", "1", "--threads-per-run", "1")
-    r = _run_cli(ref, *one, "--compile", "on")
-    assert r.returncode == 0, r.stderr
-    r = _run_cli(store, *one, "--compile", "on", fault="CHECKPOINT@train:60,KILL@train:80")
+    with ThreadPoolExecutor(max_workers=1) as pool:  # the reference beside the killed run
+        uninterrupted = pool.submit(_run_cli, ref, *one, "--compile", "on")
+        r = _run_cli(store, *one, "--compile", "on", fault="CHECKPOINT@train:60,KILL@train:80")
+        assert uninterrupted.result().returncode == 0, uninterrupted.result().stderr
     assert r.returncode == -signal.SIGKILL
     r = _run_cli(store, *one, "--compile", "off")
     assert r.returncode == 0, r.stderr
