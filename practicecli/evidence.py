@@ -41,6 +41,7 @@ ITERATIVE_ARMS = [
     Arm("literal", "iterative"),
     Arm("freeze-after-first-rl", "iterative"),
     Arm("literal", "iterative", (("practice.iteration_steps", "0"),)),
+    Arm("literal", "iterative", (("schedule.iteration_frozen", ""),)),  # no conv lock
 ]
 
 
