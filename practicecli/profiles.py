@@ -24,9 +24,11 @@ from practicecli.errors import UsageError
 from practicecli.overrides import apply_overrides
 from practicecli.readings import Reading
 
-# Smoke games' move caps. maze16's 160x160 input makes a 16,384 x 512 dense layer, four
-# times maze8's, so each of its updates costs about four times as much: half as long.
-SMOKE_MAZE_CAP = {"maze8": 40, "maze16": 20}
+# Smoke games' move caps: 6 games of 20 moves on 8x8 (the shortest path is 14) make 120
+# env steps, 70 DQN updates after the 50 of warm-up. maze16's 160x160 input makes a
+# 16,384 x 512 dense layer, four times maze8's, so each of its updates costs about four
+# times as much (six times on a CPU without AVX-512): half as long, 60 steps, 10 updates.
+SMOKE_MAZE_CAP = {"maze8": 20, "maze16": 10}
 
 
 def paper_spec(env: str, method: str) -> RunSpec:

@@ -134,12 +134,12 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypat
 
     s = Store(tmp_path / "s")
     s.ensure_writable()
-    monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:70"))
+    monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:50"))
     with pytest.raises(Stop):
         Engine(spec, 0, s.run_dir(spec, 0), CPU, StopAfter(3)).run()
     monkeypatch.setattr(faults, "_FAULTS", None)
     partial = s.run_dir(spec, 0).episodes()
-    assert len(partial) == (expected["env_step"] <= 70).sum() >= 1  # the checkpoint's rows
+    assert len(partial) == (expected["env_step"] <= 50).sum() >= 1  # the checkpoint's rows
     run_one(spec, 0, s, CPU)
     pd.testing.assert_frame_equal(s.run_dir(spec, 0).episodes(), expected)
 

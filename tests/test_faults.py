@@ -168,7 +168,7 @@ def test_status_tells_every_state_apart(cli, tmp_path, monkeypatch):
     killed = spec("base", **{"env.max_episode_steps": "30"})
     with pytest.raises(Crash):
         run_one(killed, 0, Store(root), CPU, CrashAfterAnEpisode())
-    running = spec("base", **{"env.max_episode_steps": "20"})
+    running = spec("base", **{"env.max_episode_steps": "25"})
     lock = Store(root).run_dir(running, 0).lock()
     assert lock.acquire()
     try:

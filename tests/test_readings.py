@@ -40,13 +40,15 @@ def test_new_fields_at_their_defaults_keep_the_hashes_runs_had_before_them():
     before = {
         ("maze8", "base", "paper"): "9cf236b515aa",
         ("maze8", "iterative", "quick"): "180f9177ca36",
-        ("maze8", "base", "smoke"): "ce61b8c8b5d4",
         ("maze16", "shared", "paper"): "149265f4cd6d",
         ("breakout", "one-step", "paper"): "65d16fbe6eb9",
         ("freeway", "shared", "quick"): "c02d55e4ded3",
     }
     for (env, method, profile), want in before.items():
         assert resolve(env, method, profile, None, "literal").config_hash == want
+    # smoke's 8x8 move cap was 40 then (20 since): at 40, the same identity
+    old_smoke = resolve("maze8", "base", "smoke", {"env.max_episode_steps": "40"}, "literal")
+    assert old_smoke.config_hash == "ce61b8c8b5d4"
     spec = resolve("maze8", "base", "paper", None, "literal")
     # Away from its default, a new field is part of the identity; the label is not.
     assert config_hash(dataclasses.replace(spec, reading="other")) == "9cf236b515aa"
@@ -188,9 +190,12 @@ def test_target_synced_by_episodes_changes_exactly_at_episode_ends(tmp_path):
     eng._sync_target = sync  # type: ignore[method-assign]
     eng.env.step = step  # type: ignore[method-assign]
     eng.run()
-    # Period 2 episodes, smoke episodes of 40 moves: after episodes 2, 4 and 6.
-    assert syncs == [(2, 80), (4, 160), (6, 240)]
-    assert all(not torch.equal(a, b) for a, b in itertools.pairwise(synced))  # it learned
+    # Period 2 episodes, smoke episodes of 20 moves: after episodes 2, 4 and 6.
+    assert syncs == [(2, 40), (4, 80), (6, 120)]
+    # updates begin at env step 50: the first sync copies the untrained network, then
+    # the online network learns between every two syncs
+    assert torch.equal(synced[0], synced[1])
+    assert all(not torch.equal(a, b) for a, b in itertools.pairwise(synced[1:]))
     assert torch.equal(w, eng.learner.q_net.q_head.weight)  # synced at the last episode's end
 
 
@@ -204,7 +209,9 @@ def test_rmsprop_decay_and_centred_reach_the_optimizer(tmp_path):
 
 
 def test_late_freezing_lets_the_first_rl_spell_train_the_conv_layers(tmp_path):
-    spec = smoke("iterative", "freeze-after-first-rl")
+    # smoke's RL spells are 2 games of 20 moves, and updates begin at step 50: spells
+    # of 3 games, so the first one makes some (steps 50-60)
+    spec = smoke("iterative", "freeze-after-first-rl", **{"schedule.iteration_rl": 3})
     phases = build_schedule(spec)
     kinds = [type(p).__name__ for p in phases]
     # collect, practice, transfer, train, FREEZE, transfer, practice, transfer, train
@@ -256,13 +263,13 @@ def test_eval_rows_are_greedy_never_stored_and_leave_training_rows_alone(tmp_pat
     eng.run()
     df = store.run_dir(evald, 0).episodes()
     train, ev = df[df["kind"] == "train"], df[df["kind"] == "eval"]
-    # Only training transitions entered the replay: 6 episodes of 40 moves.
-    assert len(added) == 240 == int(train["length"].sum())
+    # Only training transitions entered the replay: 6 episodes of 20 moves.
+    assert len(added) == 120 == int(train["length"].sum())
     # After episodes 2, 4 and 6: two greedy episodes each, at ε = 0.
     assert ev["episode"].tolist() == [2, 2, 4, 4, 6, 6] and (ev["epsilon"] == 0).all()
     # Their moves count as interactions, not RL steps.
-    assert (ev["env_step"].to_numpy() == [80, 80, 160, 160, 240, 240]).all()
-    assert int(df["env_interactions"].max()) == 240 + int(ev["length"].sum())
+    assert (ev["env_step"].to_numpy() == [40, 40, 80, 80, 120, 120]).all()
+    assert int(df["env_interactions"].max()) == 120 + int(ev["length"].sum())
     # Training rows are those of the same run without evaluation, except the counter.
     ref = store.run_dir(plain, 0).episodes()
     cols = ["episode", "env_step", "return", "length", "epsilon"]
@@ -348,7 +355,7 @@ def test_oracle_command_json(cli):
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert set(data) == {"maze8", "maze16"}
-    assert data["maze8"]["cap"] == 40 and data["maze16"]["cap"] == 20  # smoke's move caps
+    assert data["maze8"]["cap"] == 20 and data["maze16"]["cap"] == 10  # smoke's move caps
     for d in data.values():
         assert d["reading"] == "careful" and len(d["expected_return"]) == 6
         assert d["first_threshold_episode"] is None  # 6 episodes: no full 10-episode window

@@ -33,14 +33,14 @@ KILL, INT = -signal.SIGKILL, 130  # return codes: killed by SIGKILL; SIGINT hand
 # a fault says CHECKPOINT,
 # so every case is exact. SIGINT checkpoints where it lands and exits 130.
 CASES = {
-    # 6 episodes of at most 40 steps, ~240 env steps
+    # 6 episodes of at most 20 steps, ~120 env steps
     "base": (
         "fig5.5",
         "maze8",
         [
             ("CHECKPOINT@train:50,KILL@train:70", False, KILL),  # a mid-episode checkpoint
-            ("INT@train:110", True, INT),
-            ("CHECKPOINT@train:150,CHECKPOINT@train:170,KILL@checkpoint:2", True, KILL),
+            ("INT@train:85", True, INT),
+            ("CHECKPOINT@train:95,CHECKPOINT@train:105,KILL@checkpoint:2", True, KILL),
         ],
     ),
     # collect 200, practice 4, transfer conv, train 6 episodes
@@ -61,7 +61,7 @@ CASES = {
         [
             ("INT@collect:150", False, INT),
             ("CHECKPOINT@practice:2,KILL@practice:3", True, KILL),
-            ("INT@train:50", True, INT),
+            ("INT@train:30", True, INT),  # the first RL spell (steps 0-40)
             ("KILL@practice:5", True, KILL),  # the first practice update of an iteration
         ],
     ),
