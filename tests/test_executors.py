@@ -153,8 +153,9 @@ def test_a_signal_to_the_driver_alone_stops_its_workers_at_a_checkpoint(tmp_path
     checkpoints and its worker exits, no lock is left held; the rerun resumes both."""
     root = tmp_path / "R"
     three = [a if a != "2" else "3" for a in BASE]  # seed 2 waits, queued in the pool
-    # 10 episodes (200 env steps, 150 updates: seconds a run): each signal is sent as soon as both engines run,
-    # and an orphaned worker notices within a second, so neither run can finish first
+    # 10 episodes (200 env steps, 150 updates: seconds a run): each signal is sent as
+    # soon as both engines run, and an orphaned worker notices within a second, so
+    # neither run can finish first
     args = [*three, "--results-dir", root, "--workers", 2, "--set", "schedule.rl_budget=10"]
     _signal_the_driver_mid_run(args, root / "runs", "SIGINT")
     _signal_the_driver_mid_run(args, root / "runs", "SIGKILL")  # after resuming once
