@@ -29,6 +29,10 @@ from practicecli.readings import Reading
 # 16,384 x 512 dense layer, four times maze8's, so each of its updates costs about four
 # times as much (six times on a CPU without AVX-512): half as long, 60 steps, 10 updates.
 SMOKE_MAZE_CAP = {"maze8": 20, "maze16": 10}
+# Smoke practice updates (initial, per iteration). maze16's practice head predicts 4 x
+# 3 x 160 x 160 values from 512 (157M weights): one update with Adam costs 1.5-3 s on
+# one CPU thread, so maze16 makes one of each, enough to exercise every phase.
+SMOKE_MAZE_PRACTICE = {"maze8": (4, 2), "maze16": (1, 1)}
 
 
 def paper_spec(env: str, method: str) -> RunSpec:
@@ -105,12 +109,16 @@ def _shrink(spec: RunSpec, profile: str) -> RunSpec:
             checkpoint_interval_s=120.0,
         )
     if profile == "smoke" and maze:
+        initial, per_iteration = SMOKE_MAZE_PRACTICE[spec.env.id]
         return dataclasses.replace(
             spec,
             profile=profile,
             env=dataclasses.replace(spec.env, max_episode_steps=SMOKE_MAZE_CAP[spec.env.id]),
             practice=dataclasses.replace(
-                spec.practice, memory_size=200, initial_steps=4, iteration_steps=2
+                spec.practice,
+                memory_size=200,
+                initial_steps=initial,
+                iteration_steps=per_iteration,
             ),
             schedule=dataclasses.replace(
                 spec.schedule,

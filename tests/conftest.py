@@ -5,8 +5,10 @@ import os
 import pytest
 import torch
 
-# Two cores: keep tests from oversubscribing them.
-torch.set_num_threads(min(2, os.cpu_count() or 1))
+# Two cores shared by pytest-xdist's workers (pyproject's addopts): keep the tests from
+# oversubscribing them. Tests that start processes give those their own thread counts.
+_WORKERS = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+torch.set_num_threads(max(1, min(2, os.cpu_count() or 1) // _WORKERS))
 # `practice run` runs in this process unless a test asks for workers (`--workers auto`,
 # the default, would start one process per core for maze plans); tests/test_executors.py
 # tests the default.
