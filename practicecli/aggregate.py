@@ -40,7 +40,7 @@ def aggregate_figure(
                         "panel": panel.label or "-",
                         "env": panel.env,
                         "method": method,
-                        "profile": fr.profile,
+                        "profile": fr.profile_of(panel.env),
                         "reading": runs.reading,
                         "x": grid + 1 if unit == "episodes" else grid,
                         "x_unit": unit,

@@ -49,13 +49,35 @@ class MethodRuns:
 @dataclass
 class FigureRuns:
     figure: Figure
-    profile: str
+    profiles: dict[str, str]  # env -> the profile its panel's runs were found at
     runs: dict[tuple[str, str], MethodRuns]
     missing: list[tuple[str, str]]  # (env, method) with no finished run
 
+    @property
+    def profile(self) -> str:
+        """The figure's profile, or "paper for maze8, quick for maze16" where its panels
+        were found at different ones (each panel is labelled with its own)."""
+        return profile_label(self.profiles)
 
-def command_for(fig_id: str, profile: str, seeds: int = 5) -> str:
-    return f"practice run {fig_id} --seeds {seeds} --profile {profile}"
+    @property
+    def shrunk(self) -> bool:
+        return any(p != "paper" for p in self.profiles.values())
+
+    def profile_of(self, env: str) -> str:
+        return self.profiles[env]
+
+
+def profile_label(profiles: dict[str, str]) -> str:
+    """ "paper", or "paper for maze8, quick for maze16" where environments differ."""
+    distinct = set(profiles.values())
+    if len(distinct) == 1:
+        return distinct.pop()
+    return ", ".join(f"{p} for {env}" for env, p in profiles.items())
+
+
+def command_for(fig_id: str, profile: str, seeds: int = 5, env: str | None = None) -> str:
+    only = f" --env {env}" if env else ""
+    return f"practice run {fig_id}{only} --seeds {seeds} --profile {profile}"
 
 
 def load_figure_runs(
@@ -70,27 +92,36 @@ def load_figure_runs(
     the default reading). Runs are found by content hash, so two readings' runs are
     never mixed.
 
-    With no profile given, the most complete profile present wins, paper first.
+    With no profile given, each panel (environment) takes the most complete profile
+    present for it, paper first, so a figure may show a paper-profile 8x8 panel beside a
+    quick 16x16 one; each panel is labelled with its profile.
     """
     results.check_schema()
     candidates = [profile] if profile else list(PROFILES)
-    best: FigureRuns | None = None
-    for prof in candidates:
-        found: dict[tuple[str, str], MethodRuns] = {}
-        missing = []
-        for spec in fig.specs(prof, overrides, reading):
-            runs = load_method_runs(results, spec, seeds)
-            if runs is None:
-                missing.append((spec.env.id, spec.method))
-                continue
-            found[(spec.env.id, spec.method)] = runs
-        fr = FigureRuns(fig, prof, found, missing)
-        if not missing:
-            return fr
-        if best is None or len(found) > len(best.runs):
-            best = fr
-    assert best is not None
-    return best
+    out = FigureRuns(fig, {}, {}, [])
+    for env in dict.fromkeys(p.env for p in fig.panels):
+        best: tuple[str, dict[tuple[str, str], MethodRuns], list[tuple[str, str]]] | None
+        best = None
+        for prof in candidates:
+            found: dict[tuple[str, str], MethodRuns] = {}
+            missing = []
+            for spec in fig.specs(prof, overrides, reading):
+                if spec.env.id != env:
+                    continue
+                runs = load_method_runs(results, spec, seeds)
+                if runs is None:
+                    missing.append((spec.env.id, spec.method))
+                    continue
+                found[(spec.env.id, spec.method)] = runs
+            if best is None or len(found) > len(best[1]):
+                best = (prof, found, missing)
+            if not missing:
+                break
+        assert best is not None
+        out.profiles[env] = best[0]
+        out.runs |= best[1]
+        out.missing += best[2]
+    return out
 
 
 def load_method_runs(
@@ -123,8 +154,17 @@ def require_complete(fr: FigureRuns) -> None:
         which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
         raise RunFailure(
             f"{fr.figure.id}: no finished runs for {which} at profile {fr.profile}; "
-            f"make them with `{command_for(fr.figure.id, fr.profile)}`"
+            f"make them with {missing_commands(fr)}"
         )
+
+
+def missing_commands(fr: FigureRuns) -> str:
+    """The command (one per panel profile, if they differ) that makes the missing runs."""
+    envs = dict.fromkeys(e for e, _ in fr.missing)
+    profiles = {fr.profiles[e] for e in envs}
+    if len(profiles) == 1 and len(set(fr.profiles.values())) == 1:
+        return f"`{command_for(fr.figure.id, profiles.pop())}`"
+    return " and ".join(f"`{command_for(fr.figure.id, fr.profiles[e], env=e)}`" for e in envs)
 
 
 def seed_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray, str]:

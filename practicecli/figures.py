@@ -116,7 +116,7 @@ def draw_epsilon(
         curves,
         xlabel="RL env steps",
         ylabel="ε (logged at episode ends)",
-        title=f"{panel.env}  [profile {fr.profile}]",
+        title=f"{panel.env}  [profile {fr.profile_of(panel.env)}]",
         threshold=None,
         n_seeds=n_seeds,
     )
@@ -255,7 +255,7 @@ def draw_reward(
             curves,
             xlabel="RL episodes" if maze else "RL env steps",
             ylabel="return per episode" if maze else "mean return of the last 100 episodes",
-            title=f"{title}  [profile {fr.profile}, reading {spec.reading}]",
+            title=f"{title}  [profile {fr.profile_of(panel.env)}, reading {spec.reading}]",
             threshold=THRESHOLDS[panel.env] if fig_def.threshold is not None else None,
             n_seeds=n_seeds,
             reference=reference,

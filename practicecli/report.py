@@ -208,7 +208,10 @@ def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str
     caveats = list(caveats)
     if seeds and min(seeds) < MIN_SEEDS:
         caveats.append(f"only {min(seeds)} seeds")
-    if profile != "paper":
+    if " for " in profile:  # panels at different profiles: name the shrunk ones
+        shrunk = [part.split(" for ") for part in profile.split(", ")]
+        caveats += [f"shrunk profile `{p}` for {env}" for p, env in shrunk if p != "paper"]
+    elif profile != "paper":
         caveats.append(f"shrunk profile `{profile}`")
     if not caveats:
         return verdict
@@ -250,8 +253,7 @@ def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> Outcome | None
     which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
     return Outcome(
         [],
-        f"inconclusive (runs missing: {which}; make them with "
-        f"`{analysis.command_for(fig.id, fr.profile)}`)",
+        f"inconclusive (runs missing: {which}; make them with {analysis.missing_commands(fr)})",
     )
 
 
@@ -262,7 +264,7 @@ def _compared_claim(
     results: store.Store, claim: Claim, profile: str | None, reading: Reading
 ) -> Outcome:
     runs: dict[tuple[str, str], analysis.MethodRuns] = {}
-    prof = "paper"
+    profiles: dict[str, str] = {}
     needed = {(c.env, m) for c in claim.comparisons for m in (c.a, c.b)}
     for fid in claim.figure.split("+"):
         fig = experiments.get_figure(fid)
@@ -272,7 +274,9 @@ def _compared_claim(
         if gone:
             return gone
         runs |= fr.runs
-        prof = fr.profile
+        compared = {c.env for c in claim.comparisons}
+        profiles |= {e: p for e, p in fr.profiles.items() if e in compared}
+    prof = analysis.profile_label(profiles) if profiles else "paper"
     lines: list[str] = []
     verdicts = []
     seeds: set[int] = set()
@@ -326,7 +330,7 @@ def _activation_claim(
     lines: list[str] = []
     verdicts: list[str] = []
     seeds: set[int] = set()
-    prof = "paper"
+    profiles: dict[str, str] = {}
     for fid in claim.figure.split("+"):
         fig = experiments.get_figure(fid)
         fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
@@ -335,7 +339,7 @@ def _activation_claim(
         if one is None:
             lines.append(f"- {fid}: runs missing ({panel.env}/one-step)")
             continue
-        prof = fr.profile
+        profiles[panel.env] = fr.profile_of(panel.env)
         pooled = similarity.pool(one, fr.runs.get((panel.env, "base")))
         verdict, lo, hi = claim7_verdict(pooled.shares)
         seeds.add(len(one.seeds))
@@ -364,6 +368,7 @@ def _activation_claim(
         verdicts.append(f"{panel.env}: {verdict}")
     if not verdicts:
         return Outcome(lines, "inconclusive", "no runs for either figure")
+    prof = analysis.profile_label(profiles)
     return Outcome(
         lines, claim7_combined(verdicts, seeds, prof), f"profile {prof}, reading {reading.name}"
     )

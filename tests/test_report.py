@@ -4,10 +4,12 @@ supported" and one "inconclusive". Then how a verdict is worded."""
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
-from practicecli import report, store
+from practicecli import aggregate, experiments, figures, report, store
 from practicecli.config import to_dict
 from practicecli.profiles import resolve
 from practicecli.report import _caveated, claim7_verdict, difference_ci, judge
@@ -18,9 +20,11 @@ SEEDS = range(5)
 # -- hand-made runs ------------------------------------------------------------------------
 
 
-def write_run(results, env, method, seed, returns, lengths, reading="careful", extra=0):
-    """One finished paper-profile run with these episode returns and lengths."""
-    spec = resolve(env, method, "paper", None, reading)
+def write_run(
+    results, env, method, seed, returns, lengths, reading="careful", extra=0, profile="paper"
+):
+    """One finished run (paper profile unless told) with these episode returns and lengths."""
+    spec = resolve(env, method, profile, None, reading)
     run = results.run_dir(spec, seed)
     steps = np.cumsum(lengths)
     rows = [
@@ -49,7 +53,7 @@ def write_run(results, env, method, seed, returns, lengths, reading="careful", e
         "method": method,
         "seed": seed,
         "status": "done",
-        "profile": "paper",
+        "profile": profile,
         "reading": spec.reading,
         "config_hash": spec.config_hash,
         "spec": to_dict(spec),
@@ -57,11 +61,12 @@ def write_run(results, env, method, seed, returns, lengths, reading="careful", e
     run.record(store.Manifest.from_json(manifest))
 
 
-def maze(results, env, method, switches, reading="careful"):
+def maze(results, env, method, switches, reading="careful", profile="paper"):
     """300 episodes per seed: -100 (100 moves) until the seed's switch, then +10 (10 moves)."""
     for seed, switch in zip(SEEDS, switches, strict=True):
         ret = np.where(np.arange(300) < switch, -100.0, 10.0)
-        write_run(results, env, method, seed, ret, np.where(ret < 0, 100, 10), reading)
+        lengths = np.where(ret < 0, 100, 10)
+        write_run(results, env, method, seed, ret, lengths, reading, profile=profile)
 
 
 def atari(results, env, method, early, late, switch=50, extra=0, spread=0.0):
@@ -231,6 +236,44 @@ def test_claim4(results):
     # not supported: maze8 iterative 150 episodes later than one-step (outside ±30)
     maze(results, "maze8", "iterative", [200, 201, 202, 203, 204])
     assert verdict_of(results, 4)[0] == "not supported"
+
+
+def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_path):
+    # maze8 at the paper profile, maze16 only at quick: each panel takes its own profile,
+    # the numbers are judged, and the verdict names the shrunk panel
+    maze(results, "maze8", "iterative", [50, 51, 52, 53, 54])
+    maze(results, "maze8", "one-step", [52, 53, 54, 55, 56])
+    for method, switches in (("iterative", 40), ("one-step", 150), ("base", 200)):
+        maze(results, "maze16", method, [switches + k for k in SEEDS], profile="quick")
+    claim = next(c for c in report.CLAIMS if c.number == 4)
+    out = report._compared_claim(results, claim, None, report.readings.get("careful"))
+    assert out.verdict == (
+        "inconclusive (shrunk profile `quick` for maze16); the numbers lean: supported"
+    )
+    assert out.context.startswith("profile paper for maze8, quick for maze16, reading careful")
+    # the figure and its aggregate carry each panel's profile
+    maze(results, "maze8", "base", [300] * 5)
+    fig = experiments.get_figure("fig5.10")
+    careful = report.readings.get("careful")
+    drawn = figures.draw(fig, results, tmp_path / "f", reading=careful)
+    assert drawn.profile == "paper for maze8, quick for maze16"
+    agg = aggregate.aggregate_figure(results, fig, None, careful)
+    assert agg.groupby("env")["profile"].unique().map(list).to_dict() == {
+        "maze8": ["paper"],
+        "maze16": ["quick"],
+    }
+    # asked for one profile, the other panel's runs are missing, with the command to make them
+    out = report._compared_claim(results, claim, "paper", report.readings.get("careful"))
+    assert out.verdict.startswith("inconclusive (runs missing: maze16/base, maze16/one-step, ")
+    assert "`practice run fig5.10 --seeds 5 --profile paper`" in out.verdict
+    # a panel missing runs at its own profile: the command names that panel and profile
+    for m in results.find_runs(resolve("maze16", "base", "quick", None, "careful")):
+        shutil.rmtree(m.dir)
+    out = report._compared_claim(results, claim, None, careful)
+    assert out.verdict == (
+        "inconclusive (runs missing: maze16/base; make them with "
+        "`practice run fig5.10 --env maze16 --seeds 5 --profile quick`)"
+    )
 
 
 def test_claim4_is_infeasible_under_literal(results):
