@@ -34,6 +34,11 @@ if TYPE_CHECKING:  # imported where used: matplotlib and scipy cost a second per
     from practicecli import analysis
 
 
+PROFILE_HELP = (
+    "Use runs of this profile (default: per environment, the most complete, paper first)."
+)
+
+
 @app.command("readings")
 @handle
 def list_readings(
@@ -135,9 +140,7 @@ def plot(
     figures_dir: Annotated[Path, typer.Option("--figures-dir", help="Where to write.")] = Path(
         "figures"
     ),
-    profile: Annotated[
-        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
-    ] = None,
+    profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
     reading: ReadingOpt = None,
     set_: SetOpt = None,
 ) -> None:
@@ -276,9 +279,7 @@ def compare(
         str | None, typer.Option("--env", help="An environment (default: every one with runs).")
     ] = None,
     results_dir: ResultsDir = Path("results"),
-    profile: Annotated[
-        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
-    ] = None,
+    profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
     fmt: Annotated[str, typer.Option("--format", help="table, json, csv or markdown.")] = "table",
     reading: Annotated[
         list[str] | None,
@@ -383,9 +384,7 @@ def aggregate(
         list[str] | None, typer.Argument(metavar="TARGET", help="Figure ids, or all.")
     ] = None,
     results_dir: ResultsDir = Path("results"),
-    profile: Annotated[
-        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
-    ] = None,
+    profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
     reading: ReadingOpt = None,
 ) -> None:
     """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
@@ -414,9 +413,7 @@ def report(
             "on stdout unless --output is given too).",
         ),
     ] = None,
-    profile: Annotated[
-        str | None, typer.Option("--profile", help="Use runs of this profile (default: best).")
-    ] = None,
+    profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
     reading: ReadingOpt = None,
 ) -> None:
     """A markdown report: each claim of the thesis with our numbers and a verdict."""
