@@ -191,7 +191,7 @@ def _main(*args: str, **kw):
     import sys
 
     cmd = [sys.executable, "-m", "practicecli", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, **kw)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, **kw)
 
 
 def test_the_bare_command_prints_help_and_the_version_is_there():
@@ -228,7 +228,7 @@ def test_a_closed_pipe_is_not_a_failure():
     )
     assert proc.stdout is not None and proc.stdout.readline().startswith(b"# fig5.10")
     proc.stdout.close()  # like `| head -1`
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
 
 

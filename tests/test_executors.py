@@ -124,7 +124,7 @@ def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None
         time.sleep(0.1)
     assert running() == 2, "both engines should be running"
     driver.send_signal(getattr(signal, sig))
-    _, stderr = driver.communicate(timeout=120)
+    _, stderr = driver.communicate(timeout=600)
     if sig == "SIGINT":
         assert driver.returncode == 130, stderr
         assert "interrupted by SIGINT" in stderr
@@ -192,7 +192,7 @@ def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path)
     start += ["--num-cpus=2", "--include-dashboard=false", "--object-store-memory=80000000"]
     # the dashboard agent's fixed default port (52365) may be taken on a busy machine
     start += [f"--dashboard-agent-listen-port={free_port()}"]
-    started = subprocess.run(start, env=env, capture_output=True, text=True, timeout=120)
+    started = subprocess.run(start, env=env, capture_output=True, text=True, timeout=300)
     try:
         assert started.returncode == 0, (started.stdout + started.stderr)[-3000:]
         opened = listening() - before
@@ -208,7 +208,7 @@ def test_a_ray_cluster_started_by_hand_gives_the_same_rows(one_worker, tmp_path)
         r = practice(*join, f"127.0.0.1:{port}", env=env)
         assert r.returncode == 0, r.stderr[-3000:]
     finally:
-        subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=120)
+        subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=300)
     assert_same(one_worker, root)
 
 

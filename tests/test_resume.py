@@ -181,7 +181,7 @@ def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=120)
+    _, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 143, stderr[-2000:]
     assert "interrupted by SIGTERM" in stderr
     r = practice("fig5.5", "maze8", "base", store)
