@@ -207,7 +207,8 @@ def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str
     lean: supported"."""
     caveats = list(caveats)
     if seeds and min(seeds) < MIN_SEEDS:
-        caveats.append(f"only {min(seeds)} seeds")
+        n = min(seeds)
+        caveats.append(f"only {n} seed{'' if n == 1 else 's'}")
     if " for " in profile:  # panels at different profiles: name the shrunk ones
         shrunk = [part.split(" for ") for part in profile.split(", ")]
         caveats += [f"shrunk profile `{p}` for {env}" for p, env in shrunk if p != "paper"]
@@ -311,6 +312,10 @@ def _compared_claim(
     )
 
 
+def _seeds(n: int) -> str:
+    return "1 one-step seed" if n == 1 else f"{n} one-step seeds"
+
+
 def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
     """(verdict, low, high) of claim 7 from the per-seed shares of identical filters."""
     shares = np.asarray(shares, dtype=float)
@@ -353,7 +358,7 @@ def _activation_claim(
         )
         first = pooled.seeds[0]
         lines.append(
-            f"- {panel.env} ({fid}), {len(one.seeds)} one-step seeds pooled: share of live "
+            f"- {panel.env} ({fid}), {_seeds(len(one.seeds))} pooled: share of live "
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
             f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
             f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "
