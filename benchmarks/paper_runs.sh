@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Issue 17's maze runs (docs/results.md, "The paper profile"): two lanes of 1-thread runs
+# side by side on a 2-core CPU, under the default reading. Lane a: fig5.5 (maze8 base and
+# one-step) and fig5.10's 8x8 iterative at the paper profile. Lane b: fig5.10's 16x16
+# panel at the quick profile (at paper it would take about 36 h with two workers; see
+# docs/reproduce.md), then fig5.5 at paper under `literal`. Finished runs are skipped and unfinished ones resume from their
+# checkpoints, so a rerun goes on where it stopped; stop it with SIGINT (each run
+# checkpoints), never SIGKILL.
+# Usage: bash benchmarks/paper_runs.sh STORE [CODE] [a|b|both]
+#   STORE: the results store (import evidence/paper into it first); CODE: a checkout to
+#   run (default: this one), pinned with `git worktree add CODE <commit>` so that editing
+#   this checkout does not change the code of runs still to come.
+# Then: practice export --results-dir STORE --to evidence/paper
+set -u
+store=${1:?usage: paper_runs.sh STORE [CODE] [a|b|both]}
+code=${2:-$(cd "$(dirname "$0")/.." && pwd)}
+which=${3:-both}
+run() { PYTHONPATH="$code" python -m practicecli run "$@" --seeds 5 --workers 1 \
+  --threads-per-run 1 --device cpu --results-dir "$store"; }
+lane_a() {
+  run fig5.5 --profile paper
+  run fig5.10 --env maze8 --method iterative --profile paper
+}
+lane_b() {
+  run fig5.10 --env maze16 --profile quick
+  run fig5.5 --profile paper --reading literal  # how much the verdict owes the reading
+}
+case $which in
+  a) lane_a >> "$store.a.log" 2>&1 ;;
+  b) lane_b >> "$store.b.log" 2>&1 ;;
+  both)
+    lane_a >> "$store.a.log" 2>&1 &
+    lane_b >> "$store.b.log" 2>&1 &
+    wait ;;
+  *) echo "paper_runs.sh: unknown lane '$which' (valid: a, b, both)" >&2; exit 2 ;;
+esac
