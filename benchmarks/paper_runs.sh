@@ -6,7 +6,8 @@
 # docs/reproduce.md), then fig5.5 at paper under `literal`. Finished runs are skipped and unfinished ones resume from their
 # checkpoints, so a rerun goes on where it stopped; stop it with SIGINT (each run
 # checkpoints), never SIGKILL.
-# Usage: bash benchmarks/paper_runs.sh STORE [CODE] [a|b|both]
+# Usage, with the project's virtualenv active:
+#   bash benchmarks/paper_runs.sh STORE [CODE] [a|b|both]
 #   STORE: the results store (import evidence/paper into it first); CODE: a checkout to
 #   run (default: this one), pinned with `git worktree add CODE <commit>` so that editing
 #   this checkout does not change the code of runs still to come.
