@@ -4,9 +4,10 @@ commit and by this checkout, must give identical rows.
     python benchmarks/rows_unchanged.py 138b93b
 
 Runs maze8 base, one-step, iterative (fig5.10) and breakout shared (fig5.13) at the
-smoke profile under the `literal` reading (what every older commit ran), with one torch
-thread, once from a `git worktree` of the commit and once from this checkout, then
-compares every column the two share of episodes.parquet and _steps.parquet.
+smoke profile under the `literal` reading (what every older commit ran) and at the
+smoke maze cap older commits had, with one torch thread, once from a `git worktree` of
+the commit and once from this checkout, then compares every column the two share of
+episodes.parquet and _steps.parquet.
 """
 
 from __future__ import annotations
@@ -24,15 +25,22 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parent.parent
 
 
+# Smoke maze8 games were cut from 40 moves to 20 at 286f6a0 (a budget, not behaviour):
+# this checkout plays them at the old cap, whose specs hash as older commits' did.
+OLD_SMOKE_MAZE_CAP = "env.max_episode_steps=40"
+
+
 def run(code: Path, results: Path, new: bool) -> None:
-    cmd = [sys.executable, "-m", "practicecli", "run", "fig5.10", "fig5.13", "--env", "maze8",
-           "--env", "breakout", "--method", "base", "--method", "one-step", "--method",
-           "iterative", "--method", "shared", "--profile", "smoke", "--device", "cpu",
-           "--workers", "1", "--threads-per-run", "1", "--results-dir", str(results)]  # fmt: skip
-    if new:
-        cmd += ["--reading", "literal"]
+    common = ["--profile", "smoke", "--device", "cpu", "--workers", "1",
+              "--threads-per-run", "1", "--results-dir", str(results)]  # fmt: skip
+    maze = ["fig5.10", "--env", "maze8", "--method", "base", "--method", "one-step",
+            "--method", "iterative"]  # fmt: skip
+    atari = ["fig5.13", "--env", "breakout", "--method", "shared"]
+    extra = ["--reading", "literal"] if new else []
     env = {**os.environ, "PYTHONPATH": str(code)}
-    subprocess.run(cmd, check=True, env=env, capture_output=True, cwd=code)
+    for what, more in ((maze, ["--set", OLD_SMOKE_MAZE_CAP] if new else []), (atari, [])):
+        cmd = [sys.executable, "-m", "practicecli", "run", *what, *common, *extra, *more]
+        subprocess.run(cmd, check=True, env=env, capture_output=True, cwd=code)
 
 
 def main() -> None:
@@ -52,7 +60,8 @@ def main() -> None:
         other = work / "R-new" / "runs" / d.name
         for name in ("episodes.parquet", "_steps.parquet"):
             a, b = pd.read_parquet(d / name), pd.read_parquet(other / name)
-            cols = [c for c in a.columns if c in b.columns]
+            # `reading` is a label: "custom" here, for the --set cap
+            cols = [c for c in a.columns if c in b.columns and c != "reading"]
             report[f"{d.name}/{name}"] = bool(a[cols].equals(b[cols])) and len(a) > 0
     print(json.dumps({"commit": args.commit, "identical": all(report.values()), "files": report},
                      indent=2))  # fmt: skip
