@@ -3,7 +3,7 @@ commit and by this checkout, must give identical rows.
 
     python benchmarks/rows_unchanged.py 138b93b
 
-Runs maze8 base, one-step, iterative (fig5.10) and breakout shared (fig5.13) at the
+Runs maze8 base, one-step, iterative (fig5.10) and breakout's four methods (fig5.13) at the
 smoke profile under the `literal` reading (what every older commit ran) and at the
 smoke maze cap older commits had, with one torch thread, once from a `git worktree` of
 the commit and once from this checkout, then compares every column the two share of
@@ -35,7 +35,8 @@ def run(code: Path, results: Path, new: bool) -> None:
               "--threads-per-run", "1", "--results-dir", str(results)]  # fmt: skip
     maze = ["fig5.10", "--env", "maze8", "--method", "base", "--method", "one-step",
             "--method", "iterative"]  # fmt: skip
-    atari = ["fig5.13", "--env", "breakout", "--method", "shared"]
+    atari = ["fig5.13", "--env", "breakout", "--method", "base", "--method", "one-step",
+             "--method", "iterative", "--method", "shared"]  # fmt: skip
     extra = ["--reading", "literal"] if new else []
     env = {**os.environ, "PYTHONPATH": str(code)}
     for what, more in ((maze, ["--set", OLD_SMOKE_MAZE_CAP] if new else []), (atari, [])):

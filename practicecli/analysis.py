@@ -59,10 +59,6 @@ class FigureRuns:
         were found at different ones (each panel is labelled with its own)."""
         return profile_label(self.profiles)
 
-    @property
-    def shrunk(self) -> bool:
-        return any(p != "paper" for p in self.profiles.values())
-
     def profile_of(self, env: str) -> str:
         return self.profiles[env]
 
