@@ -20,7 +20,7 @@ under the reading is said first ("infeasible under reading R").
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -200,20 +200,23 @@ def describe(j: Judged) -> str:
     )
 
 
-def _caveated(verdict: str, seeds: set[int], profile: str, caveats: Sequence[str] = ()) -> str:
+def _caveated(
+    verdict: str, seeds: set[int], profiles: Mapping[str, str], caveats: Sequence[str] = ()
+) -> str:
     """The verdict the numbers give, made inconclusive by too few seeds, a shrunk
     profile or the given ``caveats``, with every reason once: "inconclusive (shrunk
     profile `quick`, intervals overlap)", or "inconclusive (only 2 seeds); the numbers
-    lean: supported"."""
+    lean: supported". ``profiles`` maps each judged environment to its runs' profile;
+    where they differ, each shrunk one is named with its environment."""
     caveats = list(caveats)
     if seeds and min(seeds) < MIN_SEEDS:
         n = min(seeds)
         caveats.append(f"only {n} seed{'' if n == 1 else 's'}")
-    if " for " in profile:  # panels at different profiles: name the shrunk ones
-        shrunk = [part.split(" for ") for part in profile.split(", ")]
-        caveats += [f"shrunk profile `{p}` for {env}" for p, env in shrunk if p != "paper"]
-    elif profile != "paper":
-        caveats.append(f"shrunk profile `{profile}`")
+    shrunk = {env: p for env, p in profiles.items() if p != "paper"}
+    if len(set(profiles.values())) > 1:  # panels at different profiles: name the shrunk ones
+        caveats += [f"shrunk profile `{p}` for {env}" for env, p in shrunk.items()]
+    elif shrunk:
+        caveats.append(f"shrunk profile `{next(iter(shrunk.values()))}`")
     if not caveats:
         return verdict
     if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
@@ -303,7 +306,7 @@ def _compared_claim(
             f"- breakout convergence levels (the figure's dotted lines): base {base}, "
             f"one-step {one}"
         )
-    verdict = _caveated(combine(verdicts), seeds, prof)
+    verdict = _caveated(combine(verdicts), seeds, profiles)
     infeasible = _infeasible(claim, reading)
     if infeasible:
         verdict = f"{infeasible}; {verdict}"
@@ -375,15 +378,15 @@ def _activation_claim(
         return Outcome(lines, "inconclusive", "no runs for either figure")
     prof = analysis.profile_label(profiles)
     return Outcome(
-        lines, claim7_combined(verdicts, seeds, prof), f"profile {prof}, reading {reading.name}"
+        lines, claim7_combined(verdicts, seeds, profiles), f"profile {prof}, reading {reading.name}"
     )
 
 
-def claim7_combined(verdicts: Sequence[str], seeds: set[int], profile: str) -> str:
+def claim7_combined(verdicts: Sequence[str], seeds: set[int], profiles: Mapping[str, str]) -> str:
     """Claim 7's verdict over its figures (fig6.1 maze, fig6.2 Atari): one verdict per
     figure judged, made inconclusive where only one of the two could be judged."""
     partial = ["one of the two figures only"] if len(verdicts) < 2 else []
-    return _caveated("; ".join(verdicts), seeds, profile, partial)
+    return _caveated("; ".join(verdicts), seeds, profiles, partial)
 
 
 def assess(

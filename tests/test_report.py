@@ -378,41 +378,56 @@ def test_the_report_prints_every_rule(results):
 
 # -- wording -------------------------------------------------------------------------------
 
+PAPER, QUICK = {"maze8": "paper"}, {"maze8": "quick"}
+
 
 def test_a_paper_verdict_on_five_seeds_stands():
-    assert _caveated("supported", {5}, "paper") == "supported"
-    assert _caveated("inconclusive (intervals overlap)", {5, 6}, "paper") == (
+    assert _caveated("supported", {5}, PAPER) == "supported"
+    assert _caveated("inconclusive (intervals overlap)", {5, 6}, PAPER) == (
         "inconclusive (intervals overlap)"
     )
 
 
 def test_few_seeds_or_a_shrunk_profile_make_it_inconclusive_and_say_which_way_it_leans():
-    assert _caveated("supported", {2, 5}, "paper") == (
+    assert _caveated("supported", {2, 5}, PAPER) == (
         "inconclusive (only 2 seeds); the numbers lean: supported"
     )
-    assert _caveated("not supported", {5}, "quick") == (
+    assert _caveated("not supported", {5}, QUICK) == (
         "inconclusive (shrunk profile `quick`); the numbers lean: not supported"
     )
 
 
 def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
-    assert _caveated("inconclusive (intervals overlap)", {3}, "quick") == (
+    assert _caveated("inconclusive (intervals overlap)", {3}, QUICK) == (
         "inconclusive (only 3 seeds, shrunk profile `quick`, intervals overlap)"
     )
     both = "supported (8x8: comparable); inconclusive (16x16: intervals overlap)"
-    assert _caveated(both, {5}, "quick") == (
+    assert _caveated(both, {5}, QUICK) == (
         f"inconclusive (shrunk profile `quick`); the numbers lean: {both}"
     )
 
 
+def test_panels_at_different_profiles_name_each_shrunk_one_with_its_environment():
+    mixed = {"maze8": "paper", "maze16": "quick"}
+    assert _caveated("supported", {5}, mixed) == (
+        "inconclusive (shrunk profile `quick` for maze16); the numbers lean: supported"
+    )
+    two = {"maze8": "smoke", "maze16": "quick"}
+    assert _caveated("inconclusive (intervals overlap)", {5}, two) == (
+        "inconclusive (shrunk profile `smoke` for maze8, shrunk profile `quick` for maze16, "
+        "intervals overlap)"
+    )
+    assert _caveated("supported", {5}, {"maze8": "paper", "maze16": "paper"}) == "supported"
+
+
 def test_caveats_of_the_claim_itself_come_first():
     partial = ["one of the two figures only"]
-    got = _caveated("maze8: not supported (3% ...)", set(), "quick", partial)
+    got = _caveated("maze8: not supported (3% ...)", set(), QUICK, partial)
     assert got == (
         "inconclusive (one of the two figures only, shrunk profile `quick`); "
         "the numbers lean: maze8: not supported (3% ...)"
     )
-    assert _caveated("maze8: supported", set(), "paper") == "maze8: supported"
+    assert _caveated("maze8: supported", set(), PAPER) == "maze8: supported"
 
 
 def test_window_means_are_per_seed(results):
@@ -434,7 +449,7 @@ def test_a_value_never_reached_keeps_its_sign():
 
 
 def test_claim7_judged_on_one_figure_only_is_inconclusive():
-    one = report.claim7_combined(["maze8: supported"], {5}, "paper")
+    one = report.claim7_combined(["maze8: supported"], {5}, PAPER)
     assert one == "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
     both = ["maze8: supported", "breakout: supported"]
-    assert report.claim7_combined(both, {5}, "paper") == ("maze8: supported; breakout: supported")
+    assert report.claim7_combined(both, {5}, PAPER) == ("maze8: supported; breakout: supported")
