@@ -34,19 +34,11 @@ def _peak_rss_bytes() -> int:
 def machine() -> dict[str, Any]:
     """What a figure was measured on: CPU model and the flags that change kernel speed
     (AVX2, AVX-512, AVX-512 bf16, AMX), cores, threads, torch, GPU, and the date."""
-    model, flags = platform.processor() or platform.machine(), set()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                key, _, value = line.partition(":")
-                if key.strip() == "model name" and model in ("", platform.machine()):
-                    model = value.strip()
-                elif key.strip() == "flags":
-                    flags = set(value.split())
-                    break
-    except OSError:
-        pass
     import os
+
+    from practicecli.provenance import cpu_info
+
+    model, flags = cpu_info()
 
     return {
         "cpu": model,

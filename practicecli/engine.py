@@ -118,6 +118,7 @@ class Engine:
             self.reporter.note(f"warning: {self.run_dir.name}: no usable checkpoint; starting over")
         if self.tensorboard is not None:
             self.records.open_tensorboard(self.tensorboard)
+        self.records.sessions.append(provenance.session(self.counters.wall_s))
         if self.arithmetic is None:  # a new run: what it computes with, for good
             self.arithmetic = arithmetic(torch.get_num_threads(), self.compile_wanted())
         for note in arithmetic_notes(self.arithmetic, self.spec, self.run_dir.name):
@@ -343,7 +344,7 @@ class Engine:
         return self._wall_at_start + time.monotonic() - self._session_start
 
     def manifest(self, status: str, error: str | None = None) -> store.Manifest:
-        s = self.spec
+        s, wall = self.spec, self._wall()
         return store.Manifest(
             run_id=self.run_dir.name, env=s.env.id, method=s.method, seed=self.seed,
             config_hash=s.config_hash, status=status, error=error, spec=to_dict(s),
@@ -352,8 +353,8 @@ class Engine:
             torch_threads=torch.get_num_threads(),  # the CPU kernels' summation order
             arithmetic=self.arithmetic,  # threads and compile, as the run started
             versions=provenance.versions(), git_commit=provenance.git_commit(),
-            wall_s=round(self._wall(), 3), checkpoint_stats=self.ckpt.last,
-            updated=provenance.now(),
+            wall_s=round(wall, 3), checkpoint_stats=self.ckpt.last, updated=provenance.now(),
+            sessions=provenance.sessions_with_wall(self.records.sessions, wall),
         )  # fmt: skip
 
     def _record_status(self, status: str, error: str | None = None) -> None:

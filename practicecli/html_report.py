@@ -148,6 +148,7 @@ def inventory_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
         walls = sorted(float(m.wall_s or 0.0) for m in ms)
         wall = f"{_duration(walls[len(walls) // 2])} median, {_duration(sum(walls))} in all"
         commits = sorted({(m.git_commit or "unknown")[:7] for m in ms})
+        cpus = list(dict.fromkeys(c for m in ms for c in m.cpus())) or ["not recorded"]
         rows.append(
             [
                 html.escape(env),
@@ -157,6 +158,7 @@ def inventory_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
                 html.escape(", ".join(map(str, seeds))),
                 html.escape(", ".join(f"{n} {s}" for s, n in sorted(status.items()))),
                 html.escape(wall),
+                html.escape("; ".join(cpus)),
                 html.escape(", ".join(commits)),
             ]
         )
@@ -251,7 +253,17 @@ def render(
         '<section id="runs"><h2>Run inventory</h2>',
         _table(
             "Runs in the store",
-            ["env", "method", "reading", "profile", "seeds", "status", "wall time", "commit"],
+            [
+                "env",
+                "method",
+                "reading",
+                "profile",
+                "seeds",
+                "status",
+                "wall time",
+                "CPU",
+                "commit",
+            ],
             inventory_rows(manifests),
         ),
         "</section>",

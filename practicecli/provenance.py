@@ -1,4 +1,4 @@
-"""What a run was made with: the code's commit, library versions, the time."""
+"""What a run was made with: the code's commit, library versions, the CPU, the time."""
 
 from __future__ import annotations
 
@@ -43,6 +43,55 @@ def versions() -> dict[str, str]:
         "pyarrow": pyarrow.__version__,
         "platform": platform.platform(),
     }
+
+
+@functools.lru_cache(maxsize=1)
+def cpu_info() -> tuple[str, frozenset[str]]:
+    """The CPU's model name and flags (``/proc/cpuinfo``; the platform's words elsewhere)."""
+    model, flags = platform.processor() or platform.machine(), frozenset[str]()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and model in ("", platform.machine()):
+                    model = value.strip()
+                elif key.strip() == "flags":
+                    flags = frozenset(value.split())
+                    break
+    except OSError:
+        pass
+    return model, flags
+
+
+# The flags that change CPU kernel speed most, in the words the documentation uses.
+ISA_FLAGS = {"avx2": "AVX2", "avx512f": "AVX-512", "avx512_bf16": "AVX-512 bf16", "amx_tile": "AMX"}
+
+
+def describe_cpu(model: str, flags: frozenset[str]) -> str:
+    """A CPU in a few words: "AMD EPYC (AVX2)", "Intel Xeon ... (AVX2, AVX-512, AMX)"."""
+    isa = [words for flag, words in ISA_FLAGS.items() if flag in flags]
+    return f"{model} ({', '.join(isa)})" if isa else model
+
+
+def cpu() -> str:
+    """This machine's CPU in a few words (``describe_cpu``)."""
+    return describe_cpu(*cpu_info())
+
+
+def session(wall_s_before: float) -> dict[str, object]:
+    """One process's stretch of a run: where it ran, when it started, and the run's
+    wall time before it (so a resumed run's time splits by machine)."""
+    return {"cpu": cpu(), "started": now(), "wall_s_before": round(wall_s_before, 3)}
+
+
+def sessions_with_wall(sessions: list[dict], wall_s: float) -> list[dict]:
+    """``sessions`` with each one's own ``wall_s``: up to the next one's start, the last
+    one up to ``wall_s`` (the run's total so far)."""
+    ends = [float(s["wall_s_before"]) for s in sessions[1:]] + [wall_s]
+    return [
+        s | {"wall_s": round(end - float(s["wall_s_before"]), 3)}
+        for s, end in zip(sessions, ends, strict=True)
+    ]
 
 
 def now() -> str:

@@ -49,6 +49,8 @@ class RunRecords:
         # Losses are summed on the device and read once per logging interval.
         self._sum = {k: torch.zeros((), device=device) for k in ("rl", "practice")}
         self._n = {"rl": 0, "practice": 0}
+        # one per process that ran the run: cpu, start time, the run's wall time before it
+        self.sessions: list[dict[str, Any]] = []
 
     def episode_row(
         self, counters: Any, ret: float, length: int, eps: float, terminated: bool, kind: str
@@ -128,6 +130,7 @@ class RunRecords:
             "rows": self.rows,
             "step_rows": self.step_rows,
             "loss_acc": {k: (float(v.item()), self._n[k]) for k, v in self._sum.items()},
+            "sessions": self.sessions,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -136,6 +139,7 @@ class RunRecords:
         for k, (total, n) in state["loss_acc"].items():
             self._sum[k].fill_(total)
             self._n[k] = n
+        self.sessions = list(state.get("sessions", []))  # checkpoints before 0.1.0's sessions
 
     def open_tensorboard(self, root: Path) -> None:
         """Write scalars live under ``root``, back-filling the rows a resume brought."""

@@ -111,6 +111,8 @@ class Manifest:
     versions: dict[str, str] = field(default_factory=dict)
     git_commit: str | None = None
     wall_s: float = 0.0  # seconds of wall time over every session of the run
+    # one per process that ran it: cpu, started, wall_s_before, wall_s (provenance.session)
+    sessions: list[dict[str, Any]] = field(default_factory=list)
     # the latest checkpoint's bytes and seconds (JSON key ``LAST_CHECKPOINT``)
     checkpoint_stats: dict[str, float] = field(default_factory=dict)
     updated: str | None = None
@@ -133,6 +135,10 @@ class Manifest:
             known.pop("reading", None)
         extra = {k: v for k, v in obj.items() if k not in names}
         return cls(**known, extra=extra, dir=where)
+
+    def cpus(self) -> list[str]:
+        """The CPUs its sessions ran on, each once, first first ([] before sessions)."""
+        return list(dict.fromkeys(str(s.get("cpu", "?")) for s in self.sessions))
 
     def to_json(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -141,6 +141,30 @@ def test_commands_with_no_results_name_what_is_missing(args, cli, written, tmp_p
     assert not empty.exists()
 
 
+def test_compare_names_the_command_for_exactly_the_missing_runs(cli, written):
+    """The store has maze8/base at smoke: the hint makes iterative, at the profile and
+    reading asked for, with a figure that draws it (fig5.10), and nothing else."""
+    args = ["compare", "base", "iterative", "--env", "maze8", "--results-dir", written / "R"]
+    line = bad(cli, written, *args, "--profile", "smoke", code=1)
+    assert "no finished runs for maze8/iterative (eps-per-step)" in line
+    assert line.endswith(
+        "make them with `practice run fig5.10 --env maze8 --method iterative --seeds 5 "
+        "--profile smoke`"
+    )
+    line = bad(cli, written, *args, "--profile", "smoke", "--reading", "literal", code=1)
+    assert "maze8/base (literal), maze8/iterative (literal)" in line
+    assert line.endswith(
+        "`practice run fig5.10 --env maze8 --method base --method iterative --seeds 5 "
+        "--profile smoke --reading literal`"
+    )
+    shared = ["compare", "base", "shared", "--env", "breakout", "--results-dir", written / "R"]
+    line = bad(cli, written, *shared, code=1)  # no --profile: the default, paper
+    assert line.endswith(
+        "`practice run fig5.13 --env breakout --method base --method shared --seeds 5 "
+        "--profile paper`"
+    )
+
+
 @pytest.fixture
 def corrupt_copy(written, tmp_path):
     copy = tmp_path / "R"

@@ -38,9 +38,25 @@ def test_the_page_says_what_the_markdown_says(claim1_store):
         assert html_report.inline(c.verdict) in page
     # the run inventory: one row, 5 seeds of each method, done
     assert "0, 1, 2, 3, 4" in page and "5 done" in page
+    assert ">CPU</th>" in page and "not recorded" in page  # hand-made: no sessions
     # self-contained: no URL to fetch, figures inline
     assert not re.search(r'(src|href)="(https?:)?//', page)
     assert page.count('src="data:image/png;base64,') >= 1  # fig5.5 drawn from the rows
+
+
+def test_the_inventory_names_every_cpu_a_groups_runs_ran_on():
+    def done(seed, *cpus):
+        sessions = [{"cpu": c, "started": "t", "wall_s_before": 0.0, "wall_s": 60.0} for c in cpus]
+        return store.Manifest(
+            run_id=f"maze8-base-h-s{seed}", env="maze8", method="base", config_hash="h",
+            seed=seed, status="done", profile="paper", wall_s=60.0 * len(cpus),
+            sessions=sessions, git_commit="633857c43eb0",
+        )  # fmt: skip
+
+    amd, xeon = "AMD EPYC (AVX2)", "Intel Xeon (AVX2, AVX-512, AMX)"
+    (row,) = html_report.inventory_rows([done(0, xeon), done(1, amd, xeon), done(2, amd)])
+    assert row[4:] == ["0, 1, 2", "3 done", "60 s median, 4 min in all", f"{xeon}; {amd}",
+                       "633857c"]  # fmt: skip
 
 
 def test_inline_markdown_is_escaped_then_marked_up():

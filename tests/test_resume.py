@@ -21,7 +21,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from practicecli.store import RunLock
+from practicecli.provenance import cpu
+from practicecli.store import RunLock, Store
 
 pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
 
@@ -187,6 +188,12 @@ def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path
     r = practice("fig5.5", "maze8", "base", store)
     assert r.returncode == 0 and "resuming" in r.stderr
     assert_same_rows(references["base"], store)
+    # two sessions, both on this CPU; their wall times add up to the run's
+    (m,) = Store(store).manifests()
+    assert [s["cpu"] for s in m.sessions] == [cpu()] * 2
+    first, second = m.sessions
+    assert first["wall_s_before"] == 0 and second["wall_s_before"] == first["wall_s"] > 0
+    assert first["wall_s"] + second["wall_s"] == pytest.approx(m.wall_s, abs=0.01)
 
 
 def test_a_locked_run_is_skipped_or_waited_for(references, tmp_path):

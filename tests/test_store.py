@@ -98,3 +98,39 @@ def test_an_old_manifest_reads_as_literal_and_a_truncated_one_is_corrupt(tmp_pat
     d.manifest_path.write_text("{not json")
     with pytest.raises(RunFailure, match="not valid JSON"):
         d.manifest()
+
+
+# -- where a run ran ------------------------------------------------------------------------
+
+
+def test_a_cpu_is_named_with_the_flags_that_change_kernel_speed():
+    from practicecli.provenance import describe_cpu
+
+    assert describe_cpu("AMD EPYC", frozenset({"fma", "avx2", "sse4_2"})) == "AMD EPYC (AVX2)"
+    xeon = frozenset({"avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"})
+    assert describe_cpu("Intel Xeon", xeon) == "Intel Xeon (AVX2, AVX-512, AVX-512 bf16, AMX)"
+    assert describe_cpu("Apple M2", frozenset()) == "Apple M2"
+
+
+def test_a_resumed_runs_wall_time_splits_by_session():
+    from practicecli.provenance import sessions_with_wall
+
+    two = [
+        {"cpu": "Intel Xeon (AVX2, AMX)", "started": "t0", "wall_s_before": 0.0},
+        {"cpu": "AMD EPYC (AVX2)", "started": "t1", "wall_s_before": 1234.5},
+    ]
+    got = sessions_with_wall(two, 2000.0)
+    assert [s["wall_s"] for s in got] == [1234.5, 765.5]
+    assert got[1]["cpu"] == "AMD EPYC (AVX2)" and "wall_s" not in two[0]  # a copy
+    three = [*got, {"cpu": "Intel Xeon (AVX2, AMX)", "started": "t2", "wall_s_before": 2000.0}]
+    m = store.Manifest.from_json(
+        {"run_id": "r", "env": "maze8", "method": "base", "config_hash": "h", "seed": 0,
+         "status": "done", "sessions": sessions_with_wall(three, 2100.0)}
+    )  # fmt: skip
+    assert m.cpus() == ["Intel Xeon (AVX2, AMX)", "AMD EPYC (AVX2)"]
+    assert [s["wall_s"] for s in m.sessions] == [1234.5, 765.5, 100.0]
+    old = store.Manifest.from_json(  # written before sessions were recorded
+        {"run_id": "r", "env": "maze8", "method": "base", "config_hash": "h", "seed": 0,
+         "status": "done"}
+    )  # fmt: skip
+    assert old.sessions == [] and old.cpus() == []

@@ -45,7 +45,8 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
     elif m is None:
         state, detail = "started", "killed before anything was saved; reruns from scratch"
     elif m.status == "done":
-        state, detail = "done", f"{m.wall_s:.0f} s of wall time"
+        on = f" on {' and '.join(m.cpus())}" if m.sessions else ""
+        state, detail = "done", f"{m.wall_s:.0f} s of wall time{on}"
     elif m.status == "failed":
         state, detail = "failed", str(m.error)
     elif m.status == "interrupted":
