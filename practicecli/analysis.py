@@ -15,8 +15,8 @@ import pandas as pd
 from practicecli import stats
 from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
-from practicecli.experiments import Figure
-from practicecli.readings import Reading
+from practicecli.experiments import FIGURES, Figure
+from practicecli.readings import DEFAULT_READING, Reading
 from practicecli.store import RunDir, Store
 
 MAZE_THRESHOLD_WINDOW = 10  # episodes: the moving average that must reach the threshold
@@ -161,6 +161,42 @@ def missing_commands(fr: FigureRuns) -> str:
     if len(profiles) == 1 and len(set(fr.profiles.values())) == 1:
         return f"`{command_for(fr.figure.id, profiles.pop())}`"
     return " and ".join(f"`{command_for(fr.figure.id, fr.profiles[e], env=e)}`" for e in envs)
+
+
+def commands_for_runs(
+    pairs: list[tuple[str, str]], profile: str | None, reading_list: list[Reading]
+) -> str:
+    """ "make them with `practice run FIG --env E --method M ... --seeds 5 --profile P`":
+    per environment, the first reward figure that draws all its missing methods (else
+    one figure per method)."""
+    want: dict[str, list[str]] = {}
+    for env, method in pairs:
+        want.setdefault(env, []).append(method)
+    reward = [f for f in FIGURES.values() if f.kind == "reward"]
+
+    def drawing(env: str, methods: list[str]) -> str | None:
+        return next(
+            (
+                f.id
+                for f in reward
+                for p in f.panels
+                if p.env == env and set(methods) <= set(p.methods)
+            ),
+            None,
+        )
+
+    extra = f" --profile {profile or 'paper'}"
+    if len(reading_list) == 1 and reading_list[0].name != DEFAULT_READING:
+        extra += f" --reading {reading_list[0].name}"
+    cmds = []
+    for env, methods in want.items():
+        fid = drawing(env, methods)
+        groups = [(fid, methods)] if fid else [(drawing(env, [m]), [m]) for m in methods]
+        for f, ms in groups:
+            if f is not None:
+                only = "".join(f" --method {m}" for m in ms)
+                cmds.append(f"`practice run {f} --env {env}{only} --seeds 5{extra}`")
+    return f"make them with {' and '.join(cmds)}" if cmds else "no figure draws them"
 
 
 def seed_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray, str]:

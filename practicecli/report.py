@@ -219,6 +219,8 @@ def _caveated(
         caveats.append(f"shrunk profile `{next(iter(shrunk.values()))}`")
     if not caveats:
         return verdict
+    if verdict == "inconclusive":  # nothing to lean on: the caveats are the reasons
+        return f"inconclusive ({', '.join(caveats)})"
     if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
         return f"inconclusive ({', '.join(caveats)}, {verdict[len('inconclusive (') : -1]})"
     return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"

@@ -398,6 +398,8 @@ def test_few_seeds_or_a_shrunk_profile_make_it_inconclusive_and_say_which_way_it
 
 
 def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
+    assert _caveated("inconclusive", {5}, QUICK) == "inconclusive (shrunk profile `quick`)"
+    assert _caveated("inconclusive", {5}, PAPER) == "inconclusive"
     assert _caveated("inconclusive (intervals overlap)", {3}, QUICK) == (
         "inconclusive (only 3 seeds, shrunk profile `quick`, intervals overlap)"
     )

@@ -226,42 +226,6 @@ def _fmt_time(t: Any) -> str:
     return f"{f(t.median)} [{f(t.low)}, {f(t.high)}] ({t.reached:.0%} reached)"
 
 
-def _run_hint(
-    pairs: list[tuple[str, str]], profile: str | None, reading_list: list[readings.Reading]
-) -> str:
-    """ "make them with `practice run FIG --env E --method M ... --seeds 5 --profile P`":
-    per environment, the first reward figure that draws all its missing methods (else
-    one figure per method)."""
-    want: dict[str, list[str]] = {}
-    for env, method in pairs:
-        want.setdefault(env, []).append(method)
-    reward = [f for f in experiments.FIGURES.values() if f.kind == "reward"]
-
-    def drawing(env: str, methods: list[str]) -> str | None:
-        return next(
-            (
-                f.id
-                for f in reward
-                for p in f.panels
-                if p.env == env and set(methods) <= set(p.methods)
-            ),
-            None,
-        )
-
-    extra = f" --profile {profile or 'paper'}"
-    if len(reading_list) == 1 and reading_list[0].name != readings.DEFAULT_READING:
-        extra += f" --reading {reading_list[0].name}"
-    cmds = []
-    for env, methods in want.items():
-        fid = drawing(env, methods)
-        groups = [(fid, methods)] if fid else [(drawing(env, [m]), [m]) for m in methods]
-        for f, ms in groups:
-            if f is not None:
-                only = "".join(f" --method {m}" for m in ms)
-                cmds.append(f"`practice run {f} --env {env}{only} --seeds 5{extra}`")
-    return f"make them with {' and '.join(cmds)}" if cmds else "no figure draws them"
-
-
 def _find_compare_runs(
     results: store.Store,
     methods: list[str],
@@ -299,7 +263,7 @@ def _find_compare_runs(
         held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
         names = " ".join(f"--reading {r.name}" for r in reading_list)
         pairs = missing_pairs or [(e, m) for e in envs for m in methods]
-        hint = _run_hint(list(dict.fromkeys(pairs)), profile, reading_list)
+        hint = analysis.commands_for_runs(list(dict.fromkeys(pairs)), profile, reading_list)
         raise PracticeError(
             f"no finished runs for {which} in {results.root} ({names}){held}; {hint}"
         )
