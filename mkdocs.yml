@@ -19,6 +19,10 @@ nav:
   - Extending: extending.md
   - Atari: atari.md
   - Report of the banked evidence (quick): evidence/report.md
+  - The paper runs (issue 17, in progress):
+      - Report: evidence/paper/report.md
+      - fig6.1: evidence/paper/fig6.1.md
+      - table5.1: evidence/paper/table5.1.md
   - Dated pages:
       - Performance, 2026-12-14/15: performance-2026-12-15.md
       - Quick samples, 2026-12-15/16: results-2026-12-16.md

@@ -192,7 +192,7 @@ def draw_activations(
     saved = save(fig, figures_dir, name)
     md = [
         f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, reading "
-        f"{one.spec.reading}, {len(one.seeds)} one-step seeds)",
+        f"{one.spec.reading}, {len(one.seeds)} one-step seed{'' if len(one.seeds) == 1 else 's'})",
         "",
         markdown.table(
             ["seed", "live filters", "share with correlation >= 0.9", "dead in both"],

@@ -313,12 +313,12 @@ def _compared_claim(
     if infeasible:
         verdict = f"{infeasible}; {verdict}"
     return Outcome(
-        lines, verdict, f"profile {prof}, reading {reading.name}, {min(seeds)} seeds per run"
+        lines, verdict, f"profile {prof}, reading {reading.name}, {_n_seeds(min(seeds))} per run"
     )
 
 
-def _seeds(n: int) -> str:
-    return "1 one-step seed" if n == 1 else f"{n} one-step seeds"
+def _n_seeds(n: int, what: str = "") -> str:
+    return f"{n} {what}seed{'' if n == 1 else 's'}"
 
 
 def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
@@ -363,7 +363,7 @@ def _activation_claim(
         )
         first = pooled.seeds[0]
         lines.append(
-            f"- {panel.env} ({fid}), {_seeds(len(one.seeds))} pooled: share of live "
+            f"- {panel.env} ({fid}), {_n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
             f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
             f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "

@@ -1,0 +1,118 @@
+"""Redraw issue 17's results from the banked paper runs into the documentation.
+
+    python benchmarks/paper_results.py [STORE]     # STORE: default evidence/paper
+
+Runs the documented commands on STORE and writes what they print into docs/:
+
+- ``practice plot fig5.5 fig5.10 fig6.1 table5.1`` into ``docs/evidence/paper/`` (a figure
+  whose runs are not all banked yet is reported and skipped);
+- ``practice compare base one-step iterative`` per maze (maze8 at paper, maze16 at the
+  profile its panel has), and a table of every run (status, wall time, the CPUs its
+  sessions ran on, episodes to the threshold, final return), between the marker lines
+  ``<!-- paper compare: begin/end -->`` and ``<!-- paper runs: begin/end -->`` of
+  docs/results.md;
+- ``practice report`` into ``docs/evidence/paper/report.md``.
+
+Every number comes from the store; nothing is typed in by hand, except the CPUs of the
+runs made before manifests recorded their sessions (2026-12-17), which come from the
+session notes and are marked as such.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from practicecli import analysis, markdown, store
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGE = ROOT / "docs" / "results.md"
+OUT = ROOT / "docs" / "evidence" / "paper"
+FIGURES = ("fig5.5", "fig5.10", "fig6.1", "table5.1")
+COMPARED = {"maze8": "paper", "maze16": "quick"}  # the profile each panel is run at
+
+# CPUs of runs made before manifests recorded sessions, from the session notes.
+NOTED_CPUS = {
+    ("maze8", "base", 0): "Intel Xeon (AVX2, AVX-512, AMX)",
+    ("maze8", "base", 1): "Intel Xeon (AVX2, AVX-512, AMX)",
+    ("maze8", "base", 2): "Intel Xeon (AVX2, AVX-512, AMX)",
+    ("maze8", "base", 3): "AMD EPYC (AVX2)",
+    ("maze8", "base", 4): "AMD EPYC (AVX2)",
+    ("maze8", "one-step", 0): "AMD EPYC (AVX2)",
+}
+
+
+def practice(*args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "practicecli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+
+
+def duration(seconds: float) -> str:
+    h, rest = divmod(round(seconds), 3600)
+    return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
+
+
+def runs_table(results: store.Store) -> str:
+    rows = []
+    for m in sorted(results.manifests(), key=lambda m: (m.env, m.reading, m.method, m.seed)):
+        cpus = " and ".join(m.cpus())
+        if not cpus:
+            noted = NOTED_CPUS.get((m.env, m.method, m.seed))
+            cpus = f"{noted} (session notes)" if noted else "not recorded"
+        time_, final = "", ""
+        runs = analysis.load_method_runs(results, m.run_spec(), [m.seed])
+        if runs is not None and m.status == "done":
+            scores = analysis.per_seed_scores(runs, 0.0)
+            t = float(scores["time"][0])
+            time_ = f"{t:.0f}" if t < analysis.stats.CENSORED / 2 else "never"
+            final = f"{float(scores['final'][0]):.1f}"
+        rows.append(
+            [m.env, m.method, f"`{m.reading}`", m.profile, m.seed, m.status,
+             duration(m.wall_s), cpus, time_, final]
+        )  # fmt: skip
+    headers = ["env", "method", "reading", "profile", "seed", "status", "wall time", "CPU",
+               "episodes to 0", "final return"]  # fmt: skip
+    return markdown.table(headers, rows)
+
+
+def splice(text: str, name: str, body: str) -> str:
+    begin, end = f"<!-- paper {name}: begin -->", f"<!-- paper {name}: end -->"
+    if begin not in text:
+        raise SystemExit(f"{PAGE}: no '{begin}' line")
+    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
+    return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
+
+
+def main() -> None:
+    where = Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else ROOT / "evidence" / "paper"
+    if where.is_relative_to(ROOT):  # the page names the store as a reader's checkout has it
+        where = where.relative_to(ROOT)
+    OUT.mkdir(parents=True, exist_ok=True)
+    for fig in FIGURES:
+        r = practice("plot", fig, "--results-dir", str(where), "--figures-dir", str(OUT))
+        print(r.stdout.strip() or r.stderr.strip())
+    tables = []
+    for env, profile in COMPARED.items():
+        r = practice("compare", "base", "one-step", "iterative", "--env", env, "--profile",
+                     profile, "--results-dir", str(where), "--format", "markdown")  # fmt: skip
+        if r.returncode == 0:
+            tables.append(r.stdout.strip())
+        else:  # not all banked yet: the methods that are
+            r2 = practice("compare", "base", "one-step", "--env", env, "--profile", profile,
+                          "--results-dir", str(where), "--format", "markdown")  # fmt: skip
+            missing = r.stderr.strip().removeprefix("error: ")
+            tables.append((r2.stdout.strip() + "\n\n" if r2.returncode == 0 else "") +
+                          f"*{env}: {missing}*")  # fmt: skip
+    text = PAGE.read_text()
+    text = splice(text, "compare", "\n\n".join(tables))
+    text = splice(text, "runs", runs_table(store.Store(ROOT / where)))
+    PAGE.write_text(text)
+    r = practice("report", "--results-dir", str(where), "--output", str(OUT / "report.md"))
+    print(r.stdout.strip() or r.stderr.strip())
+    print(f"wrote {PAGE.relative_to(ROOT)} and {OUT.relative_to(ROOT)}/")
+
+
+if __name__ == "__main__":
+    main()
