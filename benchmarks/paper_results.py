@@ -25,10 +25,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from practicecli import analysis, markdown, store
+from practicecli import analysis, markdown, oracle, report, store
+from practicecli.profiles import resolve
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "results.md"
+README = ROOT / "README.md"
 OUT = ROOT / "docs" / "evidence" / "paper"
 FIGURES = ("fig5.5", "fig5.10", "fig6.1", "table5.1")
 COMPARED = {"maze8": "paper", "maze16": "quick"}  # the profile each panel is run at
@@ -77,10 +79,65 @@ def runs_table(results: store.Store) -> str:
     return markdown.table(headers, rows)
 
 
+# What issue 17 banks: (env, method, profile) -> seeds 0-4 each (fig5.5, fig5.10).
+WANTED = [("maze8", m, "paper") for m in ("base", "one-step", "iterative")] + [
+    ("maze16", m, "quick") for m in ("base", "one-step", "iterative")
+]
+JUDGED = (1, 4, 7)  # the maze claims these runs judge
+
+
+def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
+    """The README's results at the thesis's budgets: the verdicts of the maze claims,
+    the figures with their commands and oracle line, the compare tables."""
+    done = [m for m in results.manifests() if m.status == "done" and m.reading == "eps-per-step"]
+    count = {k: sum((m.env, m.method, m.profile) == k for m in done) for k in WANTED}
+    n = sum(min(5, c) for c in count.values())
+    short = ", ".join(f"{e}/{m} ({count[(e, m, p)]} of 5 seeds)" for e, m, p in WANTED
+                      if count[(e, m, p)] < 5) or "nothing"  # fmt: skip
+    state = "complete" if n >= 5 * len(WANTED) else f"in progress, {n} of {5 * len(WANTED)}"
+    rows = []
+    for c in report.assess(results):
+        if c.claim.number in JUDGED:
+            rows.append(
+                [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, c.verdict]
+            )
+    floor = {
+        env: oracle.oracle_for(resolve(env, "base", prof)).first_threshold_episode
+        for env, prof in COMPARED.items()
+    }
+    figs = [
+        ("fig5.5", "maze8 base vs one-step at paper"),
+        ("fig5.10", "8x8 at paper, 16x16 at quick"),
+        ("fig6.1", "conv-3 activations, one-step seeds pooled"),
+    ]
+    drawn = [(f, words) for f, words in figs if (OUT / f"{f}.png").exists()]
+    parts = [
+        f"**At the thesis's budgets** (issue 17; {state} runs banked in `{where}`, "
+        "default reading; the 16x16 panel at the quick profile, its paper cost being over "
+        "the 8-hour rule). `practice report --results-dir evidence/paper` judges:",
+        "",
+        markdown.table(["claim", "figure", "the thesis says", "verdict"], rows),
+        "",
+    ]
+    for f, words in drawn:
+        parts += [f"`practice plot {f} --results-dir {where}` ({words}):", "",
+                  f"![{f} from {where}](docs/evidence/paper/{f}.png)", ""]  # fmt: skip
+    parts += [
+        f"The dashed line is the optimal policy under the same ε and move cap "
+        f"(`practice oracle fig5.10`): its 10-episode mean reaches 0 after {floor['maze8']} "
+        f"episodes on 8x8 (paper) and {floor['maze16']} on 16x16 (quick). Table 5.1: "
+        "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md). Short of 5 seeds "
+        f"so far: {short}.",
+        "",
+        *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("*")],
+    ]
+    return "\n".join(parts)
+
+
 def splice(text: str, name: str, body: str) -> str:
     begin, end = f"<!-- paper {name}: begin -->", f"<!-- paper {name}: end -->"
     if begin not in text:
-        raise SystemExit(f"{PAGE}: no '{begin}' line")
+        raise SystemExit(f"no '{begin}' line")
     pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
 
@@ -105,9 +162,11 @@ def main() -> None:
             missing = r.stderr.strip().removeprefix("error: ")
             tables.append((r2.stdout.strip() + "\n\n" if r2.returncode == 0 else "") +
                           f"*{env}: {missing}*")  # fmt: skip
+    results = store.Store(ROOT / where)
+    README.write_text(splice(README.read_text(), "gallery", readme_block(where, results, tables)))
     text = PAGE.read_text()
     text = splice(text, "compare", "\n\n".join(tables))
-    text = splice(text, "runs", runs_table(store.Store(ROOT / where)))
+    text = splice(text, "runs", runs_table(results))
     PAGE.write_text(text)
     r = practice("report", "--results-dir", str(where), "--output", str(OUT / "report.md"))
     print(r.stdout.strip() or r.stderr.strip())

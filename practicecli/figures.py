@@ -166,7 +166,7 @@ def draw_activations(
     corr = pooled.correlations
     ref = pooled.reference_share()
     lines = [
-        f"{panel.env}, one-step, {len(one.seeds)} seeds pooled",
+        f"{panel.env}, one-step, {len(one.seeds)} seed{'' if len(one.seeds) == 1 else 's'} pooled",
         f"profile {fr.profile}, reading {one.spec.reading}",
         "",
         "conv-3 filter i vs filter i over",
