@@ -43,6 +43,7 @@ NOTED_CPUS = {
     ("maze8", "base", 3): "AMD EPYC (AVX2)",
     ("maze8", "base", 4): "AMD EPYC (AVX2)",
     ("maze8", "one-step", 0): "AMD EPYC (AVX2)",
+    ("maze16", "base", 0): "AMD EPYC (AVX2)",
 }
 
 
@@ -70,12 +71,14 @@ def runs_table(results: store.Store) -> str:
             t = float(scores["time"][0])
             time_ = f"{t:.0f}" if t < analysis.stats.CENSORED / 2 else "never"
             final = f"{float(scores['final'][0]):.1f}"
+        commits = [str(c)[:7] for c in dict.fromkeys(s.get("commit") for s in m.sessions) if c]
+        commit = ", ".join(commits) or (m.git_commit or "?")[:7]
         rows.append(
             [m.env, m.method, f"`{m.reading}`", m.profile, m.seed, m.status,
-             duration(m.wall_s), cpus, time_, final]
+             duration(m.wall_s), cpus, commit, time_, final]
         )  # fmt: skip
     headers = ["env", "method", "reading", "profile", "seed", "status", "wall time", "CPU",
-               "episodes to 0", "final return"]  # fmt: skip
+               "code", "episodes to 0", "final return"]  # fmt: skip
     return markdown.table(headers, rows)
 
 

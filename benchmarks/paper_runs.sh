@@ -12,12 +12,23 @@
 #   run (default: this one), pinned with `git worktree add CODE <commit>` so that editing
 #   this checkout does not change the code of runs still to come.
 # Then: practice export --results-dir STORE --to evidence/paper
+# Each run starts in CODE: `python -m` puts the working directory first on sys.path,
+# ahead of PYTHONPATH, so a run started elsewhere would import that directory's code
+# (until 2026-12-17 the lanes ran from the main checkout and so ran its code; each
+# manifest's git_commit, and since then each session's commit, says which).
 set -u
 store=${1:?usage: paper_runs.sh STORE [CODE] [a|b|both]}
-code=${2:-$(cd "$(dirname "$0")/.." && pwd)}
+mkdir -p "$store" && store=$(cd "$store" && pwd)
+code=$(cd "${2:-$(dirname "$0")/..}" && pwd)
 which=${3:-both}
-run() { PYTHONPATH="$code" python -m practicecli run "$@" --seeds 5 --workers 1 \
-  --threads-per-run 1 --device cpu --results-dir "$store"; }
+case $which in a|b|both) ;; *)
+  echo "paper_runs.sh: unknown lane '$which' (valid: a, b, both)" >&2; exit 2 ;;
+esac
+run() { (cd "$code" && PYTHONPATH="$code" python -m practicecli run "$@" --seeds 5 \
+  --workers 1 --threads-per-run 1 --device cpu --results-dir "$store"); }
+echo "$(date -Is) lanes $which: code $(git -C "$code" rev-parse --short HEAD) in $code," \
+  "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" \
+  | tee -a "$store.a.log" >> "$store.b.log"
 lane_a() {
   run fig5.5 --profile paper
   run fig5.10 --env maze8 --method iterative --profile paper
@@ -33,5 +44,4 @@ case $which in
     lane_a >> "$store.a.log" 2>&1 &
     lane_b >> "$store.b.log" 2>&1 &
     wait ;;
-  *) echo "paper_runs.sh: unknown lane '$which' (valid: a, b, both)" >&2; exit 2 ;;
 esac

@@ -2,12 +2,14 @@
 commit and by this checkout, must give identical rows.
 
     python benchmarks/rows_unchanged.py 138b93b
+    python benchmarks/rows_unchanged.py 633857c --as-is   # a commit with the same defaults
 
 Runs maze8 base, one-step, iterative (fig5.10) and breakout's four methods (fig5.13) at the
 smoke profile under the `literal` reading (what every older commit ran) and at the
 smoke maze cap older commits had, with one torch thread, once from a `git worktree` of
 the commit and once from this checkout, then compares every column the two share of
-episodes.parquet and _steps.parquet.
+episodes.parquet and _steps.parquet. ``--as-is`` runs both sides with their own
+defaults (for a commit that already has this checkout's reading and smoke budgets).
 """
 
 from __future__ import annotations
@@ -47,13 +49,14 @@ def run(code: Path, results: Path, new: bool) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("commit")
+    ap.add_argument("--as-is", action="store_true", help="both sides at their own defaults")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rows-unchanged-"))
     old = work / "old"
     subprocess.run(["git", "worktree", "add", "-q", str(old), args.commit], cwd=ROOT, check=True)
     try:
         run(old, work / "R-old", new=False)
-        run(ROOT, work / "R-new", new=True)
+        run(ROOT, work / "R-new", new=not args.as_is)
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT)
     report = {}

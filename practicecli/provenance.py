@@ -79,9 +79,13 @@ def cpu() -> str:
 
 
 def session(wall_s_before: float) -> dict[str, object]:
-    """One process's stretch of a run: where it ran, when it started, and the run's
-    wall time before it (so a resumed run's time splits by machine)."""
-    return {"cpu": cpu(), "started": now(), "wall_s_before": round(wall_s_before, 3)}
+    """One process's stretch of a run: where it ran, the code's commit, when it started,
+    and the run's wall time before it (so a resumed run's time splits by machine, and a
+    run resumed under other code says so)."""
+    return {
+        "cpu": cpu(), "commit": git_commit(), "started": now(),
+        "wall_s_before": round(wall_s_before, 3),
+    }  # fmt: skip
 
 
 def sessions_with_wall(sessions: list[dict], wall_s: float) -> list[dict]:

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from practicecli.provenance import cpu
+from practicecli.provenance import cpu, git_commit
 from practicecli.store import RunLock, Store
 
 pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
@@ -191,6 +191,7 @@ def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path
     # two sessions, both on this CPU; their wall times add up to the run's
     (m,) = Store(store).manifests()
     assert [s["cpu"] for s in m.sessions] == [cpu()] * 2
+    assert [s["commit"] for s in m.sessions] == [git_commit()] * 2 == [m.git_commit] * 2
     first, second = m.sessions
     assert first["wall_s_before"] == 0 and second["wall_s_before"] == first["wall_s"] > 0
     assert first["wall_s"] + second["wall_s"] == pytest.approx(m.wall_s, abs=0.01)
