@@ -2,14 +2,15 @@
 commit and by this checkout, must give identical rows.
 
     python benchmarks/rows_unchanged.py 138b93b
-    python benchmarks/rows_unchanged.py 633857c --as-is   # a commit with the same defaults
+    python benchmarks/rows_unchanged.py 633857c --default-reading  # a commit after the readings
 
 Runs maze8 base, one-step, iterative (fig5.10) and breakout's four methods (fig5.13) at the
 smoke profile under the `literal` reading (what every older commit ran) and at the
 smoke maze cap older commits had, with one torch thread, once from a `git worktree` of
 the commit and once from this checkout, then compares every column the two share of
-episodes.parquet and _steps.parquet. ``--as-is`` runs both sides with their own
-defaults (for a commit that already has this checkout's reading and smoke budgets).
+episodes.parquet and _steps.parquet. ``--default-reading`` runs this checkout under its
+default reading instead, for a commit whose default is the same (633857c, the paper
+runs' code, is one; its smoke maze cap is still the old one).
 """
 
 from __future__ import annotations
@@ -32,14 +33,14 @@ ROOT = Path(__file__).resolve().parent.parent
 OLD_SMOKE_MAZE_CAP = "env.max_episode_steps=40"
 
 
-def run(code: Path, results: Path, new: bool) -> None:
+def run(code: Path, results: Path, new: bool, reading: list[str] | None = None) -> None:
     common = ["--profile", "smoke", "--device", "cpu", "--workers", "1",
               "--threads-per-run", "1", "--results-dir", str(results)]  # fmt: skip
     maze = ["fig5.10", "--env", "maze8", "--method", "base", "--method", "one-step",
             "--method", "iterative"]  # fmt: skip
     atari = ["fig5.13", "--env", "breakout", "--method", "base", "--method", "one-step",
              "--method", "iterative", "--method", "shared"]  # fmt: skip
-    extra = ["--reading", "literal"] if new else []
+    extra = (["--reading", "literal"] if reading is None else reading) if new else []
     env = {**os.environ, "PYTHONPATH": str(code)}
     for what, more in ((maze, ["--set", OLD_SMOKE_MAZE_CAP] if new else []), (atari, [])):
         cmd = [sys.executable, "-m", "practicecli", "run", *what, *common, *extra, *more]
@@ -49,14 +50,15 @@ def run(code: Path, results: Path, new: bool) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("commit")
-    ap.add_argument("--as-is", action="store_true", help="both sides at their own defaults")
+    ap.add_argument("--default-reading", action="store_true",
+                    help="this checkout under its default reading, not literal")  # fmt: skip
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rows-unchanged-"))
     old = work / "old"
     subprocess.run(["git", "worktree", "add", "-q", str(old), args.commit], cwd=ROOT, check=True)
     try:
         run(old, work / "R-old", new=False)
-        run(ROOT, work / "R-new", new=not args.as_is)
+        run(ROOT, work / "R-new", new=True, reading=[] if args.default_reading else None)
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT)
     report = {}

@@ -122,8 +122,8 @@ def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) ->
             "value": r["steps_per_episode"],
             "machine": "-",
             "date": time.strftime("%Y-%m-%d"),
-            "source": f"{r['steps']:,} steps / {r['episodes']:,} episodes of {r['runs']} "
-            f"finished runs in {source}",
+            "source": f"{r['steps']:,} steps / {r['episodes']:,} episodes of {r['runs']} finished "
+            f"run{'' if r['runs'] == 1 else 's'} in {source}",
         }
     files.write_json(path, table)
 
