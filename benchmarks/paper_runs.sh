@@ -5,7 +5,7 @@
 # panel at the quick profile (at paper it would take about 36 h with two workers; see
 # docs/reproduce.md), then fig5.5 at paper under `literal`. Finished runs are skipped and unfinished ones resume from their
 # checkpoints, so a rerun goes on where it stopped; stop it with SIGINT (each run
-# checkpoints), never SIGKILL.
+# checkpoints and the lane stops), never SIGKILL.
 # Usage, with the project's virtualenv active:
 #   bash benchmarks/paper_runs.sh STORE [CODE] [a|b|both]
 #   STORE: the results store (import evidence/paper into it first); CODE: a checkout to
@@ -29,12 +29,14 @@ run() { (cd "$code" && PYTHONPATH="$code" python -m practicecli run "$@" --seeds
 echo "$(date -Is) lanes $which: code $(git -C "$code" rev-parse --short HEAD) in $code," \
   "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" \
   | tee -a "$store.a.log" >> "$store.b.log"
+# A lane stops at the first command that does not finish (SIGINT: 130), so stopping the
+# runs stops the lanes instead of starting their next figure.
 lane_a() {
-  run fig5.5 --profile paper
+  run fig5.5 --profile paper || return
   run fig5.10 --env maze8 --method iterative --profile paper
 }
 lane_b() {
-  run fig5.10 --env maze16 --profile quick
+  run fig5.10 --env maze16 --profile quick || return
   run fig5.5 --profile paper --reading literal  # how much the verdict owes the reading
 }
 case $which in
