@@ -35,7 +35,7 @@ OUT = ROOT / "docs" / "evidence" / "paper"
 FIGURES = ("fig5.5", "fig5.10", "fig6.1", "table5.1")
 COMPARED = {"maze8": "paper", "maze16": "quick"}  # the profile each panel is run at
 
-# CPUs of runs made before manifests recorded sessions, from the session notes.
+# CPUs of runs made (or begun) before manifests recorded sessions, from the session notes.
 NOTED_CPUS = {
     ("maze8", "base", 0): "Intel Xeon (AVX2, AVX-512, AMX)",
     ("maze8", "base", 1): "Intel Xeon (AVX2, AVX-512, AMX)",
@@ -44,6 +44,9 @@ NOTED_CPUS = {
     ("maze8", "base", 4): "AMD EPYC (AVX2)",
     ("maze8", "one-step", 0): "AMD EPYC (AVX2)",
     ("maze16", "base", 0): "AMD EPYC (AVX2)",
+    ("maze16", "base", 1): "AMD EPYC (AVX2)",
+    ("maze8", "one-step", 1): "AMD EPYC (AVX2)",
+    ("maze8", "iterative", 0): "AMD EPYC (AVX2)",
 }
 
 
@@ -60,10 +63,12 @@ def duration(seconds: float) -> str:
 def runs_table(results: store.Store) -> str:
     rows = []
     for m in sorted(results.manifests(), key=lambda m: (m.env, m.reading, m.method, m.seed)):
+        noted = NOTED_CPUS.get((m.env, m.method, m.seed), "not recorded")
+        before = float(m.sessions[0]["wall_s_before"]) if m.sessions else m.wall_s
         cpus = " and ".join(m.cpus())
-        if not cpus:
-            noted = NOTED_CPUS.get((m.env, m.method, m.seed))
-            cpus = f"{noted} (session notes)" if noted else "not recorded"
+        if before > 0:  # made (in part) before manifests recorded sessions
+            earlier = f"{noted} (session notes)" if noted != "not recorded" else noted
+            cpus = f"{earlier} for the first {duration(before)}, then {cpus}" if cpus else earlier
         time_, final = "", ""
         runs = analysis.load_method_runs(results, m.run_spec(), [m.seed])
         if runs is not None and m.status == "done":
