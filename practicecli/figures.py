@@ -35,7 +35,10 @@ def save(fig: MplFigure, figures_dir: Path, name: str) -> list[Path]:
     out = []
     for ext in ("png", "pdf"):
         buf = io.BytesIO()
-        fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        # no creation date: the same runs redraw byte-identical files
+        meta = {"CreationDate": None} if ext == "pdf" else {}
+        fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight",
+                    metadata=meta)  # fmt: skip
         path = figures_dir / f"{name}.{ext}"
         files.write_bytes(path, buf.getvalue())
         out.append(path)
