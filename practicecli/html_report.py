@@ -292,9 +292,19 @@ def render(
 def _reason(c: report.ClaimResult) -> str:
     """The verdict's words after its category: the caveats, or what the numbers lean to."""
     rest = c.verdict.removeprefix(c.category).strip(" ;")
-    if rest.startswith("(") and rest.endswith(")") and rest.count("(") == 1:
+    if rest.startswith("(") and _closing(rest) == len(rest) - 1:  # one group: unwrap it
         rest = rest[1:-1]
     return rest or (c.outcome.context or "")
+
+
+def _closing(text: str) -> int:
+    """Index of the parenthesis that closes the one opening ``text`` (-1 if none)."""
+    depth = 0
+    for i, ch in enumerate(text):
+        depth += {"(": 1, ")": -1}.get(ch, 0)
+        if depth == 0:
+            return i
+    return -1
 
 
 def _short(words: str, limit: int = 140) -> str:

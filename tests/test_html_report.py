@@ -59,6 +59,20 @@ def test_the_inventory_names_every_cpu_a_groups_runs_ran_on():
                        "633857c"]  # fmt: skip
 
 
+def test_the_why_column_unwraps_one_group_of_caveats_and_keeps_the_lean():
+    from practicecli.claims import CLAIMS, ClaimResult, Outcome
+
+    def why(verdict):
+        return html_report._reason(ClaimResult(CLAIMS[6], "", "", Outcome([], verdict)))
+
+    nested = "inconclusive (runs/x-s0: snapshot a.pt is missing (rerun the run))"
+    assert why(nested) == "runs/x-s0: snapshot a.pt is missing (rerun the run)"
+    assert why("inconclusive (shrunk profile `quick`)") == "shrunk profile `quick`"
+    lean = "inconclusive (only 2 seeds); the numbers lean: supported"
+    assert why(lean) == "(only 2 seeds); the numbers lean: supported"
+    assert why("inconclusive (a) and (b)") == "(a) and (b)"
+
+
 def test_inline_markdown_is_escaped_then_marked_up():
     assert html_report.inline("a <b> & `x<y` **bold**") == (
         "a &lt;b&gt; &amp; <code>x&lt;y</code> <strong>bold</strong>"
