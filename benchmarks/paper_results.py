@@ -137,7 +137,7 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
         "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md). Short of 5 seeds "
         f"so far: {short}.",
         "",
-        *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("*")],
+        *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("\n")],
     ]
     return "\n".join(parts)
 
@@ -160,16 +160,15 @@ def main() -> None:
         print(r.stdout.strip() or r.stderr.strip())
     tables = []
     for env, profile in COMPARED.items():
-        r = practice("compare", "base", "one-step", "iterative", "--env", env, "--profile",
-                     profile, "--results-dir", str(where), "--format", "markdown")  # fmt: skip
-        if r.returncode == 0:
-            tables.append(r.stdout.strip())
-        else:  # not all banked yet: the methods that are
-            r2 = practice("compare", "base", "one-step", "--env", env, "--profile", profile,
-                          "--results-dir", str(where), "--format", "markdown")  # fmt: skip
-            missing = r.stderr.strip().removeprefix("error: ")
-            tables.append((r2.stdout.strip() + "\n\n" if r2.returncode == 0 else "") +
-                          f"*{env}: {missing}*")  # fmt: skip
+        missing = ""
+        for methods in (["base", "one-step", "iterative"], ["base", "one-step"], ["base"]):
+            r = practice("compare", *methods, "--env", env, "--profile", profile,
+                         "--results-dir", str(where), "--format", "markdown")  # fmt: skip
+            if r.returncode == 0:
+                break
+            missing = missing or r.stderr.strip().removeprefix("error: ")
+        table = r.stdout.strip() if r.returncode == 0 else ""
+        tables.append(table + (f"\n\n*{env}: {missing}*" if missing else ""))
     results = store.Store(ROOT / where)
     README.write_text(splice(README.read_text(), "gallery", readme_block(where, results, tables)))
     text = PAGE.read_text()
