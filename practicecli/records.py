@@ -139,7 +139,7 @@ class RunRecords:
         for k, (total, n) in state["loss_acc"].items():
             self._sum[k].fill_(total)
             self._n[k] = n
-        self.sessions = list(state.get("sessions", []))  # checkpoints before 0.1.0's sessions
+        self.sessions = list(state.get("sessions", []))  # none in older checkpoints
 
     def open_tensorboard(self, root: Path) -> None:
         """Write scalars live under ``root``, back-filling the rows a resume brought."""
