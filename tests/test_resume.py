@@ -11,6 +11,7 @@ uninterrupted run's. Both sides are subprocesses, so they share thread counts.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,11 +22,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from practicecli.provenance import cpu, git_commit
+from practicecli.provenance import cpu
 from practicecli.store import RunLock, Store
 
 pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
 
+ROOT = Path(__file__).resolve().parent.parent
 KILL, INT = -signal.SIGKILL, 130  # return codes: killed by SIGKILL; SIGINT handled
 
 # figure, env, and the attempts: (PRACTICECLI_FAULT, resumes a checkpoint, return code).
@@ -191,7 +193,14 @@ def test_sigterm_from_outside_exits_143_and_resumes_exactly(references, tmp_path
     # two sessions, both on this CPU; their wall times add up to the run's
     (m,) = Store(store).manifests()
     assert [s["cpu"] for s in m.sessions] == [cpu()] * 2
-    assert [s["commit"] for s in m.sessions] == [git_commit()] * 2 == [m.git_commit] * 2
+    # each session names the code it ran: a commit of this checkout (its HEAD when the
+    # process started), the last one the manifest's
+    commits = [s["commit"] for s in m.sessions]
+    assert commits[-1] == m.git_commit and len(commits) == 2
+    for c in commits:
+        assert re.fullmatch("[0-9a-f]{40}", c), c
+        found = subprocess.run(["git", "cat-file", "-e", f"{c}^{{commit}}"], cwd=ROOT)
+        assert found.returncode == 0, f"{c} is not a commit of this checkout"
     first, second = m.sessions
     assert first["wall_s_before"] == 0 and second["wall_s_before"] == first["wall_s"] > 0
     assert first["wall_s"] + second["wall_s"] == pytest.approx(m.wall_s, abs=0.01)
