@@ -18,12 +18,12 @@
 # manifest's git_commit, and since then each session's commit, says which).
 set -u
 store=${1:?usage: paper_runs.sh STORE [CODE] [a|b|both]}
-mkdir -p "$store" && store=$(cd "$store" && pwd)
-code=$(cd "${2:-$(dirname "$0")/..}" && pwd)
 which=${3:-both}
 case $which in a|b|both) ;; *)
   echo "paper_runs.sh: unknown lane '$which' (valid: a, b, both)" >&2; exit 2 ;;
 esac
+mkdir -p "$store" && store=$(cd "$store" && pwd)
+code=$(cd "${2:-$(dirname "$0")/..}" && pwd)
 run() { (cd "$code" && PYTHONPATH="$code" python -m practicecli run "$@" --seeds 5 \
   --workers 1 --threads-per-run 1 --device cpu --results-dir "$store"); }
 echo "$(date -Is) lanes $which: code $(git -C "$code" rev-parse --short HEAD) in $code," \
