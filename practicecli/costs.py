@@ -19,7 +19,7 @@ from typing import Any
 
 from practicecli import files, store
 from practicecli.config import RunSpec
-from practicecli.methods import Collect, Practice, Train, build_schedule
+from practicecli.methods import Collect, Practice, Train, build_schedule, size
 
 RATES_ENV = "PRACTICE_RATES"
 
@@ -128,22 +128,49 @@ def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) ->
     files.write_json(path, table)
 
 
-def estimate_seconds(spec: RunSpec) -> float | None:
-    """A rough cost of one run on the machine the rates were measured on (None where a
-    rate is missing). Atari steps before learning starts do no update: 1/20 of the cost."""
+def phase_seconds(spec: RunSpec) -> list[float] | None:
+    """A rough cost of each phase of the spec's schedule, in order, on the machine the
+    rates were measured on (None where a rate is missing). Atari steps before learning
+    starts do no update: 1/20 of the cost."""
     table = rates()
     env = spec.env.id
     step = _value(table["seconds_per_env_step"].get(env))
     practice = _value(table["seconds_per_practice_step"].get(env))
     if step is None or practice is None:
         return None
-    n = step_counts(spec)
-    rl = n.rl_episodes * steps_per_episode(env, spec.env.max_episode_steps, table, spec.reading)
-    if n.rl_env_steps:
-        starts = min(spec.dqn.learning_starts, n.rl_env_steps)
-        rl += n.rl_env_steps - starts + starts / 20
     collect = float(table["seconds_per_collect_step"]["value"])
-    return rl * step + n.practice_grad_steps * practice + n.collect_env_steps * collect
+    episode = steps_per_episode(env, spec.env.max_episode_steps, table, spec.reading)
+    starts_left = spec.dqn.learning_starts  # counted once, over the run's RL env steps
+    out: list[float] = []
+    for p in build_schedule(spec):
+        if isinstance(p, Collect):
+            out.append(p.transitions * collect)
+        elif isinstance(p, Practice):
+            out.append(p.grad_steps * practice)
+        elif isinstance(p, Train) and p.unit == "episodes":
+            out.append(p.amount * episode * step)
+        elif isinstance(p, Train):
+            starts = min(starts_left, p.amount)
+            starts_left -= starts
+            out.append((p.amount - starts + starts / 20) * step)
+        else:  # a transfer or a freeze
+            out.append(0.0)
+    return out
+
+
+def estimate_seconds(spec: RunSpec, phase: int = 0, progress: int = 0) -> float | None:
+    """A rough cost of one run, or of what is left of it from ``progress`` units into
+    phase ``phase`` (a resumed run's manifest counters), on the machine the rates were
+    measured on; None where a rate is missing. Within a phase the cost is taken as even
+    (early RL episodes, before the agent learns, are in fact the longer ones)."""
+    per_phase = phase_seconds(spec)
+    if per_phase is None:
+        return None
+    if phase >= len(per_phase):
+        return 0.0
+    total, _ = size(build_schedule(spec)[phase])
+    left = 1.0 - min(progress, total) / total if total else 1.0
+    return per_phase[phase] * left + sum(per_phase[phase + 1 :])
 
 
 def worker_efficiency() -> float:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import json
 import os
 
 import pytest
@@ -68,3 +69,21 @@ def copy_smoke_runs(smoke_store):
         return dest
 
     return copy
+
+
+@pytest.fixture
+def round_rates(tmp_path, monkeypatch):
+    """The packaged rates with round maze8 figures (``PRACTICE_RATES``): 1 s per RL
+    step, 0.5 s per practice step, 0.01 s per random transition, 20 steps per 500-move
+    episode under the default reading."""
+    from practicecli import costs
+
+    table = costs.rates()
+    table["seconds_per_env_step"]["maze8"] = {"value": 1.0}
+    table["seconds_per_practice_step"]["maze8"] = {"value": 0.5}
+    table["seconds_per_collect_step"] = {"value": 0.01}
+    table["steps_per_episode"]["maze8@500@eps-per-step"] = {"value": 20.0}
+    path = tmp_path / "rates.json"
+    path.write_text(json.dumps(table))
+    monkeypatch.setenv(costs.RATES_ENV, str(path))
+    return path

@@ -241,3 +241,27 @@ def test_without_a_terminal_progress_is_plain_lines_and_the_plan_comes_first(tmp
     assert lines[0].startswith("1 runs at profile smoke: 1 to do (0 from a checkpoint), 0 done;")
     assert "maze8/base seed 0 [1/1] train 6 episodes: 0/6 episodes" in r.stderr
     assert "1/1 runs: maze8/base seed 0 done" in r.stderr
+
+
+def test_dry_run_estimates_what_is_left_of_a_run_that_resumes(tmp_path, round_rates):
+    from practicecli import store
+    from practicecli.profiles import resolve
+
+    # one-step maze8 paper at round_rates: 100 + 5,000 + 0 + 6,000 s
+    spec = resolve("maze8", "one-step", "paper")
+    run = store.Store(tmp_path / "R").run_dir(spec, 1)
+    run.path.mkdir(parents=True)
+    manifest = {
+        "run_id": run.name, "env": "maze8", "method": "one-step", "seed": 1,
+        "config_hash": spec.config_hash, "status": "interrupted", "error": "SIGINT",
+        "counters": {"phase": 3, "phase_progress": 225},
+    }  # fmt: skip
+    run.manifest_path.write_text(json.dumps(manifest))
+    args = ("run", "fig5.5", "--method", "one-step", "--seeds", 2, "--profile", "paper")
+    r = invoke(*args, "--dry-run", "--results-dir", tmp_path / "R")
+    assert r.exit_code == 0, r.output
+    rows = {ln.split("│")[2].strip(): ln for ln in r.output.splitlines() if spec.config_hash in ln}
+    assert "new" in rows["0"] and "3.1 h" in rows["0"]  # 11,100 s
+    # 75 of 300 episodes of 20 steps left: 1,500 s
+    assert "resume (phase 4/4," in rows["1"] and "25 min" in rows["1"]
+    assert "2 runs, estimated 3.5 h one after another" in " ".join(r.output.split())

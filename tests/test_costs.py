@@ -119,3 +119,28 @@ def test_episode_lengths_are_measured_from_finished_runs_and_saved(
         costs.steps_per_episode("maze8", cap, costs.rates(), "eps-per-step")
         == got["steps_per_episode"]
     )
+
+
+def test_a_resumed_run_costs_only_what_is_left(round_rates):
+    spec = resolve("maze8", "one-step", "paper")  # collect, practice, transfer, train
+    # 10,000 x 0.01 + 10,000 x 0.5 + 0 + 300 x 20 x 1.0
+    assert costs.phase_seconds(spec) == pytest.approx([100.0, 5_000.0, 0.0, 6_000.0])
+    assert costs.estimate_seconds(spec) == pytest.approx(11_100.0)
+    # 6,000 of the 10,000 practice updates left, then all of the training
+    assert costs.estimate_seconds(spec, 1, 4_000) == pytest.approx(3_000.0 + 6_000.0)
+    assert costs.estimate_seconds(spec, 2, 0) == pytest.approx(6_000.0)  # the transfer
+    assert costs.estimate_seconds(spec, 3, 225) == pytest.approx(75 * 20.0)
+    assert costs.estimate_seconds(spec, 4, 0) == 0.0  # past the last phase
+
+
+def test_learning_starts_are_discounted_once_over_the_spells():
+    # Atari budgets are in env steps; the first learning_starts steps do no update and
+    # cost 1/20, however the schedule cuts the RL budget into spells
+    spec = resolve("breakout", "iterative", "paper")
+    per_phase = costs.phase_seconds(spec)
+    assert per_phase is not None
+    step = costs.rates()["seconds_per_env_step"]["breakout"]["value"]
+    rl = [s for s, p in zip(per_phase, build_schedule(spec), strict=True) if isinstance(p, Train)]
+    starts = spec.dqn.learning_starts
+    n = costs.step_counts(spec).rl_env_steps
+    assert sum(rl) == pytest.approx((n - starts + starts / 20) * step)

@@ -41,6 +41,7 @@ from practicecli.cli.common import (
 from practicecli.config import RunSpec, flatten, format_value
 from practicecli.costs import rates_machine, worker_efficiency
 from practicecli.errors import UsageError
+from practicecli.methods import build_schedule, size
 from practicecli.overrides import parse_overrides
 from practicecli.progress import PlainReporter, RichReporter
 
@@ -290,24 +291,39 @@ def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
             registry.layout_of(spec)
 
 
-def _run_state(results: store.Store, spec: RunSpec, seed: int) -> str:
+def _manifest(results: store.Store, spec: RunSpec, seed: int) -> store.Manifest | None:
+    return results.run_dir(spec, seed).manifest() if results.runs.is_dir() else None
+
+
+def _state(m: store.Manifest | None) -> str:
     """new, done or resume (anything else with a manifest)."""
-    m = results.run_dir(spec, seed).manifest() if results.runs.is_dir() else None
     return "new" if m is None else ("done" if m.status == "done" else "resume")
 
 
+def _left_seconds(spec: RunSpec, m: store.Manifest | None) -> float | None:
+    """The estimated cost of what is left of a run: nothing if done, all of it if new,
+    from its saved position if it resumes."""
+    if m is None:
+        return estimate_seconds(spec)
+    if m.status == "done":
+        return 0.0
+    c = m.counters
+    return costs.estimate_seconds(spec, int(c.get("phase", 0)), int(c.get("phase_progress", 0)))
+
+
 def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
-    return _run_state(results, spec, seed) == "done"
+    return _state(_manifest(results, spec, seed)) == "done"
 
 
 def _plan_line(
     plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
 ) -> str:
     """The first line of `practice run`: how much it is about to do."""
-    states = [_run_state(results, spec, seed) for spec, seed in plan]
+    ms = [_manifest(results, spec, seed) for spec, seed in plan]
+    states = [_state(m) for m in ms]
     ests = [
-        estimate_seconds(spec) or 0.0
-        for (spec, _), st in zip(plan, states, strict=True)
+        _left_seconds(spec, m) or 0.0
+        for (spec, _), m, st in zip(plan, ms, states, strict=True)
         if st != "done"
     ]
     todo = len(ests)
@@ -326,8 +342,15 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
         table.add_column(col)
     total = 0.0
     for spec, seed in plan:
-        state = _run_state(results, spec, seed).replace("done", "skip (done)")
-        est = estimate_seconds(spec) if state != "skip (done)" else 0.0
+        m = _manifest(results, spec, seed)
+        state = _state(m).replace("done", "skip (done)")
+        if state == "resume" and m is not None:  # where it resumes; est. is what is left
+            phase, done = m.counters.get("phase", 0), m.counters.get("phase_progress", 0)
+            schedule = build_schedule(spec)
+            if phase < len(schedule):
+                total_units, unit = size(schedule[phase])
+                state += f" (phase {phase + 1}/{len(schedule)}, {done}/{total_units} {unit})"
+        est = _left_seconds(spec, m)
         total += est or 0.0
         table.add_row(
             f"{spec.env.id}/{spec.method}", str(seed), spec.config_hash, state, fmt_duration(est)
