@@ -177,6 +177,7 @@ def draw_activations(
         f"  corr. median {np.median(corr):.2f}",
         f"  {np.mean(corr >= similarity.SAME_CORR):.0%} >= {similarity.SAME_CORR}",
         f"  dead in both (excluded): {pooled.dead}",
+        f"  dead in one (scored 0): {pooled.dead_one}",
         "reference, base DQN init vs RL:",
         f"  {ref:.0%} >= {similarity.SAME_CORR}" if pooled.reference else "  (none)",
         "",
@@ -198,8 +199,17 @@ def draw_activations(
         f"{one.spec.reading}, {len(one.seeds)} one-step seed{'' if len(one.seeds) == 1 else 's'})",
         "",
         markdown.table(
-            ["seed", "live filters", "share with correlation >= 0.9", "dead in both"],
-            [[s.seed, 64 - s.dead, f"{s.share_same:.3f}", s.dead] for s in pooled.seeds],
+            [
+                "seed",
+                "live filters",
+                "share with correlation >= 0.9",
+                "dead in both",
+                "dead in one only (scored 0)",
+            ],
+            [
+                [s.seed, 64 - s.dead, f"{s.share_same:.3f}", s.dead, s.dead_one]
+                for s in pooled.seeds
+            ],
         ).rstrip(),
         "",
         f"Pooled: correlation median {np.median(corr):.3f} over {len(corr)} (seed, filter) "

@@ -367,9 +367,8 @@ def _activation_claim(
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
             f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
             f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "
-            f"{pooled.dead} filters dead in both networks, excluded; reference: {ref_words}; "
-            "linear CKA (seed "
-            f"{first.seed}): "
+            f"{pooled.dead} filters dead in both networks, excluded, {pooled.dead_one} dead in "
+            f"one only, scored 0; reference: {ref_words}; linear CKA (seed {first.seed}): "
             + ", ".join(
                 f"{k} {v:.3f} (untrained {first.cka_untrained[k]:.3f})"
                 for k, v in first.cka.items()

@@ -82,10 +82,13 @@ def filter_correlation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.zeros(a.shape[1])
     both = (na > 0) & (nb > 0)
     out[both] = (fa[both] * fb[both]).sum(axis=1) / (na[both] * nb[both])
-    dead_a = np.moveaxis(a, 1, 0).reshape(a.shape[1], -1).max(axis=1) == 0
-    dead_b = np.moveaxis(b, 1, 0).reshape(b.shape[1], -1).max(axis=1) == 0
-    out[dead_a & dead_b] = np.nan
+    out[dead_filters(a) & dead_filters(b)] = np.nan
     return out
+
+
+def dead_filters(a: np.ndarray) -> np.ndarray:
+    """Per filter of (states, filters, h, w) activations: all zeros over the states."""
+    return np.moveaxis(a, 1, 0).reshape(a.shape[1], -1).max(axis=1) == 0
 
 
 def states_of(spec: RunSpec, seed: int) -> np.ndarray:
@@ -163,6 +166,7 @@ class SeedSimilarity:
     cka_untrained: dict[str, float]  # layer -> practice vs an untrained torso
     practice_maps: np.ndarray  # (64, h, w): conv-3 of the first state, practice network
     trained_maps: np.ndarray  # (64, h, w): the same in the Q network after RL
+    dead_one: int = 0  # conv-3 filters dead in one network only (they score 0)
 
     @property
     def dead(self) -> int:
@@ -196,9 +200,11 @@ def seed_similarity(run_dir: store.RunDir, spec: RunSpec, seed: int) -> SeedSimi
             for k in layers
         }
 
+    a, b = nets["practice"]["conv3"], nets["trained"]["conv3"]
     return SeedSimilarity(
         seed=seed,
-        conv3_correlation=filter_correlation(nets["practice"]["conv3"], nets["trained"]["conv3"]),
+        conv3_correlation=filter_correlation(a, b),
+        dead_one=int((dead_filters(a) ^ dead_filters(b)).sum()),
         cka=cka("trained"),
         cka_untrained=cka("untrained"),
         practice_maps=nets["practice"]["conv3"][0],
@@ -236,6 +242,10 @@ class Pooled:
     @property
     def dead(self) -> int:
         return sum(s.dead for s in self.seeds)
+
+    @property
+    def dead_one(self) -> int:
+        return sum(s.dead_one for s in self.seeds)
 
     def reference_share(self) -> float:
         if not self.reference:

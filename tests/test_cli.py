@@ -181,6 +181,7 @@ def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
     cka = [float(line.split("|")[2]) for line in md.splitlines() if line.startswith("| conv")]
     assert len(cka) == 3 and all(0.0 <= v <= 1.0 + 1e-9 for v in cka)
     assert "Framed red (seed 0): filter " in md
+    assert "| dead in both | dead in one only (scored 0) |" in md
     seeds = [line for line in md.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
     assert len(seeds) == 2  # both one-step seeds pooled, one row each
     assert "For one-step the dense layer (fc) is never transferred" in md

@@ -4,6 +4,8 @@ every seed pooled, and the maze's whole observation set as the states."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -35,9 +37,14 @@ def test_a_filter_dead_in_both_networks_is_excluded_and_counted():
     a, b = maps(v, dead, dead), maps(v, dead, v)
     corr = similarity.filter_correlation(a, b)
     assert corr[0] == pytest.approx(1.0) and np.isnan(corr[1]) and corr[2] == 0.0
-    s = similarity.SeedSimilarity(0, corr, {}, {}, np.zeros(0), np.zeros(0))
+    # filter 1 is dead in both, filter 2 dead in a only (it varies in b): scored 0 above
+    assert similarity.dead_filters(a).tolist() == [False, True, True]
+    assert similarity.dead_filters(b).tolist() == [False, True, False]
+    s = similarity.SeedSimilarity(0, corr, {}, {}, np.zeros(0), np.zeros(0), dead_one=1)
     assert s.dead == 1
     assert s.share_same == pytest.approx(0.5)  # of the 2 live filters, 1 is >= 0.9
+    two = similarity.Pooled([s, dataclasses.replace(s, seed=1, dead_one=3)])
+    assert (two.dead, two.dead_one) == (2, 4)
 
 
 def seed(number: int, corr: list[float]) -> similarity.SeedSimilarity:
