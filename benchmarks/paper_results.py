@@ -66,7 +66,9 @@ def runs_table(results: store.Store) -> str:
         noted = NOTED_CPUS.get((m.env, m.method, m.seed), "not recorded")
         before = float(m.sessions[0]["wall_s_before"]) if m.sessions else m.wall_s
         cpus = " and ".join(m.cpus())
-        if before > 0:  # made (in part) before manifests recorded sessions
+        if before > 0 and cpus == noted:  # begun before manifests recorded sessions
+            cpus = f"{cpus} (the first {duration(before)} from the session notes)"
+        elif before > 0:
             earlier = f"{noted} (session notes)" if noted != "not recorded" else noted
             cpus = f"{earlier} for the first {duration(before)}, then {cpus}" if cpus else earlier
         time_, final = "", ""
@@ -78,6 +80,8 @@ def runs_table(results: store.Store) -> str:
             final = f"{float(scores['final'][0]):.1f}"
         commits = [str(c)[:7] for c in dict.fromkeys(s.get("commit") for s in m.sessions) if c]
         commit = ", ".join(commits) or (m.git_commit or "?")[:7]
+        if before > 0 and m.sessions:  # the code of the sessions before is not recorded
+            commit = f"not recorded, then {commit}"
         rows.append(
             [m.env, m.method, f"`{m.reading}`", m.profile, m.seed, m.status,
              duration(m.wall_s), cpus, commit, time_, final]

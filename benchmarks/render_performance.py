@@ -211,8 +211,10 @@ def render() -> str:
             continue
         r = mem[0]
         commit = path.stem.removeprefix("memory_before_") if path.stem != "memory" else ""
-        title = f"Peak resident memory, before the fix (commit {commit})" if commit else (
-            "Peak resident memory"
+        title = (
+            f"Peak resident memory, before the fix (commit {commit})"
+            if commit
+            else ("Peak resident memory")
         )
         key = next(k for k in r if k.startswith("run_all_") and k.endswith("_gb"))
         rows = [[k, f"{v / 1e9:.2f} GB"] for k, v in r["single_run_peak_bytes"].items()]
