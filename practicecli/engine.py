@@ -110,6 +110,7 @@ class Engine:
         )
         self._session_start = time.monotonic()
         self._wall_at_start = 0.0
+        self._mark = 0.0  # the run's wall time when phase seconds were last counted
 
     # -- the schedule ----------------------------------------------------------------
     def run(self) -> float | None:
@@ -135,11 +136,8 @@ class Engine:
         while self.counters.phase < n and self.counters.stopped_early_at < 0:
             i = self.counters.phase
             phase = self.schedule[i]
-            t0 = time.monotonic()
             self._run_phase(i, phase)
-            kind = type(phase).__name__.lower()
-            spent = self.counters.phase_wall_s
-            spent[kind] = spent.get(kind, 0.0) + time.monotonic() - t0
+            self._mark = self.counters.charge(self.schedule, self._wall(), self._mark)
             self.counters.phase += 1
             self.counters.phase_progress = 0
             if i == self._first_practice:
@@ -372,6 +370,7 @@ class Engine:
         """The learner's state, the rows, and the run's own: counters, the arithmetic
         it started with, the environment in mid-episode (a checkpoint may fall there)."""
         self.counters.wall_s = self._wall()
+        self._mark = self.counters.charge(self.schedule, self.counters.wall_s, self._mark)
         later = self.schedule[self.counters.phase :]
         practice_later = any(isinstance(p, Practice) for p in later)
         practice_net_later = practice_later or any(
@@ -409,7 +408,7 @@ class Engine:
         if episode is not None:
             self._obs = np.asarray(episode["obs"]).copy()
             self._ep_return, self._ep_length = float(episode["return"]), int(episode["length"])
-        self._wall_at_start = self.counters.wall_s
+        self._wall_at_start = self._mark = self.counters.wall_s
 
     def position(self) -> tuple[int, ...]:
         c = self.counters

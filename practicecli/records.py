@@ -7,6 +7,7 @@ The rows live here until the engine writes them, always from the checkpointed li
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,15 @@ class Counters:
     stopped_early_at: int = -1  # RL env step at which the early-stopping rule fired
     best_mean: float = float("-inf")  # early stopping: best mean of the last 100 returns
     best_mean_step: int = 0  # early stopping: RL env step of that best
+
+    def charge(self, schedule: Sequence[Any], now: float, since: float) -> float:
+        """Add the run's wall seconds from ``since`` to ``now`` to the current phase's
+        kind, at the phase's end and at each checkpoint (so a phase resumed keeps the
+        seconds of every session, not only its last); returns ``now``, the next mark."""
+        if self.phase < len(schedule):
+            kind = type(schedule[self.phase]).__name__.lower()
+            self.phase_wall_s[kind] = self.phase_wall_s.get(kind, 0.0) + now - since
+        return now
 
 
 class RunRecords:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -142,6 +143,42 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypat
     assert len(partial) == (expected["env_step"] <= 50).sum() >= 1  # the checkpoint's rows
     run_one(spec, 0, s, CPU)
     pd.testing.assert_frame_equal(s.run_dir(spec, 0).episodes(), expected)
+
+
+def test_a_phase_resumed_keeps_the_seconds_of_every_session(tmp_path, monkeypatch):
+    """The per-phase wall time is counted at each checkpoint too, not only when a phase
+    ends in one process: 1,000 s that pass in a base run's training before the
+    checkpoint at env step 50 are still in ``phase_wall_s["train"]`` once a second
+    process has resumed and finished it (they were lost before), and the phases' seconds
+    add up to the run's ``wall_s`` but for the few real seconds of writing the end."""
+    spec = smoke("base")
+    offset = {"s": 0.0}
+    real = time.monotonic
+    monkeypatch.setattr(time, "monotonic", lambda: real() + offset["s"])
+
+    class Stop(Exception):
+        pass
+
+    class JumpThenStop(NullReporter):
+        def episode_done(self, row):
+            if row["episode"] == 0:
+                assert row["env_step"] < 50  # the jump falls before the checkpoint
+                offset["s"] += 1000.0  # a slow first episode, on the clock
+            if row["env_step"] > 50:
+                raise Stop  # killed after the checkpoint: a second process resumes
+
+    s = Store(tmp_path / "s")
+    s.ensure_writable()
+    monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:50"))
+    with pytest.raises(Stop):
+        Engine(spec, 0, s.run_dir(spec, 0), CPU, JumpThenStop()).run()
+    monkeypatch.setattr(faults, "_FAULTS", None)
+    run_one(spec, 0, s, CPU)
+    m = s.run_dir(spec, 0).manifest()
+    assert m.status == "done"
+    spent = m.counters["phase_wall_s"]
+    assert set(spent) == {"train"}  # base: one RL phase
+    assert 1000.0 <= spent["train"] <= m.wall_s < spent["train"] + 60.0
 
 
 def test_bf16_practice_loss_is_close_to_fp32():
