@@ -38,12 +38,16 @@ class Counters:
     best_mean: float = float("-inf")  # early stopping: best mean of the last 100 returns
     best_mean_step: int = 0  # early stopping: RL env step of that best
 
-    def charge(self, schedule: Sequence[Any], now: float, since: float) -> float:
-        """Add the run's wall seconds from ``since`` to ``now`` to the current phase's
-        kind, at the phase's end and at each checkpoint (so a phase resumed keeps the
-        seconds of every session, not only its last); returns ``now``, the next mark."""
-        if self.phase < len(schedule):
-            kind = type(schedule[self.phase]).__name__.lower()
+    def charge(
+        self, schedule: Sequence[Any], now: float, since: float, phase: int | None = None
+    ) -> float:
+        """Add the run's wall seconds from ``since`` to ``now`` to the kind of ``phase``
+        (default: the current one), at the phase's end and at each checkpoint (so a phase
+        resumed keeps the seconds of every session, not only its last); returns ``now``,
+        the next mark."""
+        phase = self.phase if phase is None else phase
+        if phase < len(schedule):
+            kind = type(schedule[phase]).__name__.lower()
             self.phase_wall_s[kind] = self.phase_wall_s.get(kind, 0.0) + now - since
         return now
 

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import faults
+from practicecli import checkpoints, faults
 from practicecli.engine import Engine, NullReporter
 from practicecli.methods import Collect, Practice, Train
 from practicecli.profiles import resolve
@@ -179,6 +179,35 @@ def test_a_phase_resumed_keeps_the_seconds_of_every_session(tmp_path, monkeypatc
     spent = m.counters["phase_wall_s"]
     assert set(spent) == {"train"}  # base: one RL phase
     assert 1000.0 <= spent["train"] <= m.wall_s < spent["train"] + 60.0
+
+
+def test_a_phase_end_checkpoint_is_charged_to_the_phase_that_ended(tmp_path, monkeypatch):
+    """The checkpoint written after one-step's collect phase costs the collect phase:
+    a write that takes 1,000 s on the clock shows in ``phase_wall_s["collect"]``, and
+    not in the practice phase that comes next (it did before)."""
+    spec = smoke("one-step", checkpoint_phase_ends="all")
+    offset = {"s": 0.0}
+    real = time.monotonic
+    monkeypatch.setattr(time, "monotonic", lambda: real() + offset["s"])
+    write = checkpoints.write
+
+    def slow_write(files, state, written):
+        out = write(files, state, written)
+        if written == 1:
+            assert state["counters"]["phase"] == 1  # written after the collect phase
+            offset["s"] += 1000.0
+        return out
+
+    monkeypatch.setattr(checkpoints, "write", slow_write)
+    s = Store(tmp_path / "s")
+    s.ensure_writable()
+    run_one(spec, 0, s, CPU)
+    m = s.run_dir(spec, 0).manifest()
+    spent = m.counters["phase_wall_s"]
+    assert {"collect", "practice", "train"} <= set(spent)
+    assert 1000.0 <= spent["collect"] < 1060.0
+    assert spent["practice"] < 60.0
+    assert sum(spent.values()) <= m.wall_s < sum(spent.values()) + 60.0
 
 
 def test_bf16_practice_loss_is_close_to_fp32():
