@@ -143,7 +143,7 @@ class Engine:
             if i == self._first_practice:
                 self._snapshot("after_initial_practice")
             if i < n - 1 and self._saves_after(i, phase):
-                self.ckpt.checkpoint()  # its writing is the ended phase's cost:
+                self.ckpt.checkpoint()  # its writing is the ended phase's cost
                 self._mark = self.counters.charge(self.schedule, self._wall(), self._mark, i)
             self.ckpt.safe_point()
         self._snapshot("final")
