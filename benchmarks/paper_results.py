@@ -105,8 +105,9 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
     count = {k: sum((m.env, m.method, m.profile) == k for m in done) for k in WANTED}
     n = sum(min(5, c) for c in count.values())
     short = ", ".join(f"{e}/{m} ({count[(e, m, p)]} of 5 seeds)" for e, m, p in WANTED
-                      if count[(e, m, p)] < 5) or "nothing"  # fmt: skip
-    state = "complete" if n >= 5 * len(WANTED) else f"in progress, {n} of {5 * len(WANTED)}"
+                      if count[(e, m, p)] < 5)  # fmt: skip
+    want = 5 * len(WANTED)
+    state = f"complete, all {n}" if n >= want else f"in progress, {n} of {want}"
     rows = []
     for c in report.assess(results):
         if c.claim.number in JUDGED:
@@ -138,8 +139,8 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
         f"The dashed line is the optimal policy under the same ε and move cap "
         f"(`practice oracle fig5.10`): its 10-episode mean reaches 0 after {floor['maze8']} "
         f"episodes on 8x8 (paper) and {floor['maze16']} on 16x16 (quick). Table 5.1: "
-        "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md). Short of 5 seeds "
-        f"so far: {short}.",
+        "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md)."
+        + (f" Short of 5 seeds so far: {short}." if short else ""),
         "",
         *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("\n")],
     ]
