@@ -193,9 +193,15 @@ def describe(j: Judged) -> str:
     c = j.comparison
     stat = "median" if c.metric == "time" else "mean"
     margin = f", margin ±{_fmt(j.margin)}" if c.relation == "equal" else ""
+    never = stats.CENSORED / 2
+    if j.a >= never and j.b >= never and j.low == j.high == 0.0:
+        # every resample's two medians are 'never': the interval [0, 0] measures nothing
+        difference = ": none to measure, both medians are 'never' in every resample"
+    else:
+        difference = f" 95% CI [{_fmt_diff(j.low)}, {_fmt_diff(j.high)}]{margin}"
     return (
         f"- {c.env} {c.metric}: {c.a} {stat} {_fmt(j.a)}, {c.b} {_fmt(j.b)}; "
-        f"difference {c.a} - {c.b} 95% CI [{_fmt_diff(j.low)}, {_fmt_diff(j.high)}]{margin} "
+        f"difference {c.a} - {c.b}{difference} "
         f"→ {c.relation} ({c.a} vs {c.b}): **{j.verdict}**"
     )
 

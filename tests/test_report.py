@@ -188,6 +188,15 @@ def test_a_comparison_is_described_with_its_statistic_interval_and_margin():
         "- freeway final: iterative mean 3.0, one-step 2.5; difference iterative - one-step "
         "95% CI [-never, 1.0], margin ±0.4 → equal (iterative vs one-step): **inconclusive**"
     )
+    both_never = report.Judged(
+        report.Comparison("maze16", "time", "iterative", "less", "base"),
+        report.stats.CENSORED, report.stats.CENSORED, 0.0, 0.0, 0.0, "inconclusive",
+    )  # fmt: skip
+    assert report.describe(both_never) == (
+        "- maze16 time: iterative median not reached, base not reached; difference "
+        "iterative - base: none to measure, both medians are 'never' in every resample "
+        "→ less (iterative vs base): **inconclusive**"
+    )
 
 
 def test_combine():
