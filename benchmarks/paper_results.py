@@ -11,7 +11,12 @@ Runs the documented commands on STORE and writes what they print into docs/:
   sessions ran on, episodes to the threshold, final return), between the marker lines
   ``<!-- paper compare: begin/end -->`` and ``<!-- paper runs: begin/end -->`` of
   docs/results.md;
-- ``practice report`` into ``docs/evidence/paper/report.md``.
+- ``practice report`` into ``docs/evidence/paper/report.md``;
+- fig5.5 under ``literal`` beside the default reading (issue 17: how much claim 1 owes
+  the reading): claim 1's line and verdict under each, ``practice compare base one-step
+  --reading eps-per-step --reading literal`` and ``practice plot fig5.5 --reading
+  literal``, between ``<!-- paper literal: begin/end -->`` of docs/results.md, with a
+  sentence in the README's block.
 
 Every number comes from the store; nothing is typed in by hand, except the CPUs of the
 runs made before manifests recorded their sessions (2026-12-17), which come from the
@@ -25,8 +30,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from practicecli import analysis, markdown, oracle, report, store
+from practicecli import analysis, markdown, oracle, readings, report, store
 from practicecli.profiles import resolve
+from practicecli.readings import DEFAULT_READING
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "results.md"
@@ -96,6 +102,93 @@ WANTED = [("maze8", m, "paper") for m in ("base", "one-step", "iterative")] + [
     ("maze16", m, "quick") for m in ("base", "one-step", "iterative")
 ]
 JUDGED = (1, 4, 7)  # the maze claims these runs judge
+LITERAL = "literal"  # fig5.5 is run under it too, beside the default reading
+BO = ("base", "one-step")
+
+
+def literal_state(results: store.Store) -> tuple[int, str]:
+    """(runs banked, "N of 10 runs banked (base 3 of 5, one-step 1 of 5)")."""
+    done = [m for m in results.manifests()
+            if m.status == "done" and m.reading == LITERAL and m.profile == "paper"
+            and m.env == "maze8"]  # fmt: skip
+    count = {meth: min(5, sum(m.method == meth for m in done)) for meth in BO}
+    n = sum(count.values())
+    if n == 10:
+        return n, "all 10 runs banked"
+    each = ", ".join(f"{k} {v} of 5" for k, v in count.items())
+    return n, f"{n} of 10 runs banked ({each})"
+
+
+def claim1_by_reading(results: store.Store) -> list[tuple[str, str, str, str]]:
+    """(reading, the oracle's episode at 0: its expectation's and one run's median [95%],
+    claim 1's comparison, verdict) under the default reading and literal."""
+    claim = next(c for c in report.CLAIMS if c.number == 1)
+    out = []
+    for name in (DEFAULT_READING, LITERAL):
+        reading = readings.get(name)
+        o = report._compared_claim(results, claim, "paper", reading)
+        line = next((d for d in o.details if d.startswith("- maze8 time")), "")
+        line = line.removeprefix("- maze8 time: ").split(" → ")[0]  # the verdict has a column
+        floor = oracle.oracle_for(resolve("maze8", "base", "paper", None, reading))
+        med, low, high = ("never" if v == float("inf") else f"{v:.0f}" for v in floor.first_passage)
+        expected = floor.first_threshold_episode
+        at = f"{'never' if expected is None else expected} (expected)"
+        at += f"; one run {med} [{low}, {high}]"
+        out.append((name, at, line or "runs missing", o.verdict))
+    return out
+
+
+HEAD1 = ["reading", "oracle at 0 after (episodes)", "claim 1: episodes to 0, one-step vs base",
+         "verdict"]  # fmt: skip
+
+
+def literal_block(where: Path, results: store.Store) -> str:
+    """docs/results.md's fig5.5 under `literal`: claim 1 per reading, the compare table,
+    the figure (once both methods have a run)."""
+    n, state = literal_state(results)
+    if n == 0:
+        return (
+            f"No fig5.5 run under `{LITERAL}` is banked yet (0 of 10); make them with "
+            f"`practice run fig5.5 --profile paper --reading {LITERAL} --seeds 5`."
+        )
+    rows = [[f"`{r}`", at, line, v] for r, at, line, v in claim1_by_reading(results)]
+    parts = [
+        f"fig5.5 at the paper profile under `{LITERAL}` (ε = 0.99^episode, the thesis's "
+        f"words read literally) beside the default reading: {state}. Claim 1's rule, "
+        "declared before these runs, judged under each reading on its own runs:",
+        "",
+        "```bash",
+        f"practice report --results-dir {where} --profile paper --reading {LITERAL}",
+        "```",
+        "",
+        markdown.table(HEAD1, rows).strip(),
+        "",
+        "The oracle is the optimal policy under the reading's ε and move cap "
+        "(`practice oracle fig5.5 --profile paper --reading literal`): the episode at which "
+        "its expected return's 10-episode mean reaches 0, and, over 1,000 simulated runs, "
+        "when one run's own mean first does (median [the range of 95% of runs]). A seed's "
+        "episodes to 0 is a first passage like the latter: where seeds sit inside the "
+        "oracle's own range, their time to threshold is the ε schedule's more than the "
+        "method's.",
+        "",
+    ]
+    for methods in (BO, ("base",), ("one-step",)):
+        args = ("compare", *methods, "--env", "maze8", "--profile", "paper", "--reading",
+                DEFAULT_READING, "--reading", LITERAL, "--results-dir", str(where))  # fmt: skip
+        r = practice(*args, "--format", "markdown")
+        if r.returncode == 0:
+            parts += ["```bash", "practice " + " ".join(args), "```", "", r.stdout.strip(), ""]
+            break
+    png = OUT / f"fig5.5-{LITERAL}.png"
+    if png.exists():
+        parts += [
+            "```bash",
+            f"practice plot fig5.5 --profile paper --reading {LITERAL} --results-dir {where}",
+            "```",
+            "",
+            f"![fig5.5 at the paper profile under {LITERAL}](evidence/paper/{png.name})",
+        ]
+    return "\n".join(parts)
 
 
 def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
@@ -114,10 +207,7 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
             rows.append(
                 [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, c.verdict]
             )
-    floor = {
-        env: oracle.oracle_for(resolve(env, "base", prof)).first_threshold_episode
-        for env, prof in COMPARED.items()
-    }
+    floor = {env: oracle.oracle_for(resolve(env, "base", prof)) for env, prof in COMPARED.items()}
     figs = [
         ("fig5.5", "maze8 base vs one-step at paper"),
         ("fig5.10", "8x8 at paper, 16x16 at quick"),
@@ -136,14 +226,26 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
         parts += [f"`practice plot {f} --results-dir {where}` ({words}):", "",
                   f"![{f} from {where}](docs/evidence/paper/{f}.png)", ""]  # fmt: skip
     parts += [
-        f"The dashed line is the optimal policy under the same ε and move cap "
-        f"(`practice oracle fig5.10`): its 10-episode mean reaches 0 after {floor['maze8']} "
-        f"episodes on 8x8 (paper) and {floor['maze16']} on 16x16 (quick). Table 5.1: "
+        f"The dashed line is the optimal policy's expected return under the same ε and move "
+        f"cap (`practice oracle fig5.10`): its 10-episode mean reaches 0 after "
+        f"{floor['maze8'].first_threshold_episode} episodes on 8x8 (paper) and "
+        f"{floor['maze16'].first_threshold_episode} on 16x16 (quick); one run of it, its own "
+        f"mean noisy, after {oracle.describe_passage(floor['maze8'].first_passage)} and "
+        f"{oracle.describe_passage(floor['maze16'].first_passage)}. Table 5.1: "
         "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md)."
         + (f" Short of 5 seeds so far: {short}." if short else ""),
         "",
         *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("\n")],
     ]
+    n, lit_state = literal_state(results)
+    if n:
+        lit = claim1_by_reading(results)[1][3]
+        parts += [
+            f"Under `{LITERAL}` (ε = 0.99^episode) fig5.5 at paper has {lit_state}; claim 1 "
+            f"under it: **{lit}**. [docs/results.md](docs/results.md#fig55-under-literal) "
+            "shows both readings side by side.",
+            "",
+        ]
     return "\n".join(parts)
 
 
@@ -163,6 +265,9 @@ def main() -> None:
     for fig in FIGURES:
         r = practice("plot", fig, "--results-dir", str(where), "--figures-dir", str(OUT))
         print(r.stdout.strip() or r.stderr.strip())
+    r = practice("plot", "fig5.5", "--profile", "paper", "--reading", LITERAL,
+                 "--results-dir", str(where), "--figures-dir", str(OUT))  # fmt: skip
+    print(r.stdout.strip() or r.stderr.strip())
     tables = []
     for env, profile in COMPARED.items():
         missing = ""
@@ -179,6 +284,7 @@ def main() -> None:
     text = PAGE.read_text()
     text = splice(text, "compare", "\n\n".join(tables))
     text = splice(text, "runs", runs_table(results))
+    text = splice(text, "literal", literal_block(where, results))
     PAGE.write_text(text)
     r = practice("report", "--results-dir", str(where), "--output", str(OUT / "report.md"))
     print(r.stdout.strip() or r.stderr.strip())

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from practicecli import stats
+from practicecli import readings, stats
 from practicecli.config import MAZE_ENVS, PROFILES, RunSpec
 from practicecli.errors import RunFailure
 from practicecli.experiments import FIGURES, Figure
@@ -52,6 +52,7 @@ class FigureRuns:
     profiles: dict[str, str]  # env -> the profile its panel's runs were found at
     runs: dict[tuple[str, str], MethodRuns]
     missing: list[tuple[str, str]]  # (env, method) with no finished run
+    reading: str = DEFAULT_READING  # the reading whose runs these are
 
     @property
     def profile(self) -> str:
@@ -71,9 +72,16 @@ def profile_label(profiles: dict[str, str]) -> str:
     return ", ".join(f"{p} for {env}" for env, p in profiles.items())
 
 
-def command_for(fig_id: str, profile: str, seeds: int = 5, env: str | None = None) -> str:
+def command_for(
+    fig_id: str,
+    profile: str,
+    seeds: int = 5,
+    env: str | None = None,
+    reading: str = DEFAULT_READING,
+) -> str:
     only = f" --env {env}" if env else ""
-    return f"practice run {fig_id}{only} --seeds {seeds} --profile {profile}"
+    named = f" --reading {reading}" if reading != DEFAULT_READING else ""
+    return f"practice run {fig_id}{only} --seeds {seeds} --profile {profile}{named}"
 
 
 def load_figure_runs(
@@ -94,7 +102,7 @@ def load_figure_runs(
     """
     results.check_schema()
     candidates = [profile] if profile else list(PROFILES)
-    out = FigureRuns(fig, {}, {}, [])
+    out = FigureRuns(fig, {}, {}, [], readings.get(reading).name)
     for env in dict.fromkeys(p.env for p in fig.panels):
         best: tuple[str, dict[tuple[str, str], MethodRuns], list[tuple[str, str]]] | None
         best = None
@@ -159,8 +167,10 @@ def missing_commands(fr: FigureRuns) -> str:
     envs = dict.fromkeys(e for e, _ in fr.missing)
     profiles = {fr.profiles[e] for e in envs}
     if len(profiles) == 1 and len(set(fr.profiles.values())) == 1:
-        return f"`{command_for(fr.figure.id, profiles.pop())}`"
-    return " and ".join(f"`{command_for(fr.figure.id, fr.profiles[e], env=e)}`" for e in envs)
+        return f"`{command_for(fr.figure.id, profiles.pop(), reading=fr.reading)}`"
+    return " and ".join(
+        f"`{command_for(fr.figure.id, fr.profiles[e], env=e, reading=fr.reading)}`" for e in envs
+    )
 
 
 def commands_for_runs(

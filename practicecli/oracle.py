@@ -6,9 +6,14 @@ so a curve cannot rise faster than ε falls. The oracle is that agent: the
 breadth-first-search policy of the layout, acting ε-greedily under the spec's schedule
 with the spec's episode cap, simulated by seeded Monte Carlo over independent
 replicates (with a per-step ε each replicate's own steps advance its clock). Its
-expected return per episode is the ceiling every method's curve is drawn against, and
-the first episode at which its 10-episode mean reaches the threshold is the earliest
-any method can reach it.
+expected return per episode is the ceiling every method's curve is drawn against: no
+method's expected curve rises faster, so the episode at which the expected curve's
+10-episode mean reaches the threshold is where a method's expected curve can reach it
+first. A single run's own 10-episode mean is noisy and crosses sooner than its
+expectation does (a first passage comes early when the noise is up), so the oracle also
+gives the distribution over replicates, each one run of the optimal policy, of the
+episode at which that run's own mean first reaches the threshold: the yardstick for a
+seed's "episodes to threshold".
 """
 
 from __future__ import annotations
@@ -121,6 +126,9 @@ class OracleCurve:
     first_threshold_episode: int | None  # episodes until the 10-episode mean >= threshold
     shortest_path: int
     best_return: float
+    # (median, 2.5%, 97.5%) over replicates of the episode at which one run's own
+    # 10-episode mean first reaches the threshold; inf where not reached in the budget
+    first_passage: tuple[float, float, float] = (np.inf, np.inf, np.inf)
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -134,6 +142,13 @@ class OracleCurve:
             "shortest_path": self.shortest_path,
             "best_return": self.best_return,
             "first_threshold_episode": self.first_threshold_episode,
+            "first_passage_episode": dict(
+                zip(
+                    ("median", "low", "high"),
+                    [None if np.isinf(v) else int(v) for v in self.first_passage],
+                    strict=True,
+                )
+            ),
             "expected_return": [round(float(v), 4) for v in self.expected_return],
         }
 
@@ -144,6 +159,37 @@ def first_threshold_episode(expected: np.ndarray, threshold: float) -> int | Non
     smooth = stats.moving_average(expected, WINDOW)
     hit = stats.first_crossing(np.arange(1, len(expected) + 1), smooth, threshold)
     return None if np.isinf(hit) else int(hit)
+
+
+def first_passage(returns: np.ndarray, threshold: float) -> np.ndarray:
+    """Per replicate (column of an (episodes, replicates) array of returns): the episode,
+    counted from 1, at which its own 10-episode moving average (full windows) first
+    reaches the threshold; inf where it never does within the episodes given."""
+    returns = np.asarray(returns, dtype=float)
+    episodes = len(returns)
+    if episodes < WINDOW:
+        return np.full(returns.shape[1], np.inf)
+    c = np.cumsum(np.vstack([np.zeros((1, returns.shape[1])), returns]), axis=0)
+    smooth = (c[WINDOW:] - c[:-WINDOW]) / WINDOW  # row i: the mean of episodes i+1..i+10
+    hit = smooth >= threshold
+    return np.where(hit.any(axis=0), hit.argmax(axis=0) + WINDOW, np.inf)
+
+
+def passage_summary(first: np.ndarray) -> tuple[float, float, float]:
+    """(median, 2.5%, 97.5%) of first-passage episodes, inf counted as later than any
+    episode (quantiles taken as sample values, so a never-reached share shows as inf)."""
+    q = np.quantile(np.asarray(first, dtype=float), [0.5, 0.025, 0.975], method="inverted_cdf")
+    return (float(q[0]), float(q[1]), float(q[2]))
+
+
+def describe_passage(summary: tuple[float, float, float]) -> str:
+    """'a median of 119 episodes [95% of runs: 101-136]' ('not reached' for inf)."""
+
+    def fmt(v: float) -> str:
+        return "not reached" if np.isinf(v) else f"{v:.0f}"
+
+    median, low, high = summary
+    return f"a median of {fmt(median)} episodes [95% of runs: {fmt(low)}-{fmt(high)}]"
 
 
 @functools.lru_cache(maxsize=64)
@@ -160,7 +206,8 @@ def oracle_for(
         raise UsageError("the oracle needs an RL budget in episodes (schedule.budget_unit)")
     e = spec.env
     layout = registry.layout_of(spec)
-    expected = simulate(layout, spec, spec.schedule.rl_budget, replicates, seed).mean(axis=1)
+    returns = simulate(layout, spec, spec.schedule.rl_budget, replicates, seed)
+    expected = returns.mean(axis=1)
     moves = layout.shortest_path()
     best = layout.best_return()
     assert moves is not None and best is not None  # layouts are checked to be solvable
@@ -175,4 +222,5 @@ def oracle_for(
         first_threshold_episode=first_threshold_episode(expected, threshold),
         shortest_path=moves,
         best_return=best,
+        first_passage=passage_summary(first_passage(returns, threshold)),
     )

@@ -303,9 +303,10 @@ def _compared_claim(
             spec = next(r.spec for (e, _), r in runs.items() if e == env)
             floor = oracle.oracle_for(spec)
             lines.append(
-                f"- {env} oracle (the optimal policy under the same ε and cap): its "
+                f"- {env} oracle (the optimal policy under the same ε and cap): its expected "
                 f"10-episode mean reaches 0 after {_fmt_first(floor.first_threshold_episode)}, "
-                "the earliest any method can"
+                "where a method's expected curve can first; one run of it, its own mean "
+                f"noisy, first does after {oracle.describe_passage(floor.first_passage)}"
             )
     if claim.number == 3:
         levels = {m: convergence_level(runs[("breakout", m)]) for m in ("base", "one-step")}

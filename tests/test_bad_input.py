@@ -157,6 +157,14 @@ def test_compare_names_the_command_for_exactly_the_missing_runs(cli, written):
         "`practice run fig5.10 --env maze8 --method base --method iterative --seeds 5 "
         "--profile smoke --reading literal`"
     )
+    # two readings: one command per reading, each making only that reading's missing runs
+    both = ["--profile", "smoke", "--reading", "eps-per-step", "--reading", "literal"]
+    line = bad(cli, written, *args, *both, code=1)
+    assert line.endswith(
+        "make them with `practice run fig5.10 --env maze8 --method iterative --seeds 5 "
+        "--profile smoke` and `practice run fig5.10 --env maze8 --method base --method "
+        "iterative --seeds 5 --profile smoke --reading literal`"
+    )
     shared = ["compare", "base", "shared", "--env", "breakout", "--results-dir", written / "R"]
     line = bad(cli, written, *shared, code=1)  # no --profile: the default, paper
     assert line.endswith(

@@ -222,7 +222,12 @@ def test_claim1(results, one_step, base, want):
     maze(results, "maze8", "base", base)
     got, lines = verdict_of(results, 1)
     assert got == want
-    assert any("oracle" in ln and "11 episodes" in ln for ln in lines)  # careful: ep 11
+    # careful: the expectation's mean at 0 after 11 episodes, one run's after 11 (11-12)
+    assert any(
+        "oracle" in ln and "reaches 0 after 11 episodes" in ln
+        and "a median of 11 episodes [95% of runs: 11-12]" in ln
+        for ln in lines
+    )  # fmt: skip
 
 
 def test_claim1_never_reached_counts_as_later(results):
@@ -274,14 +279,15 @@ def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_pat
     # asked for one profile, the other panel's runs are missing, with the command to make them
     out = report._compared_claim(results, claim, "paper", report.readings.get("careful"))
     assert out.verdict.startswith("inconclusive (runs missing: maze16/base, maze16/one-step, ")
-    assert "`practice run fig5.10 --seeds 5 --profile paper`" in out.verdict
+    # under the reading judged: the command makes that reading's runs, not the default's
+    assert "`practice run fig5.10 --seeds 5 --profile paper --reading careful`" in out.verdict
     # a panel missing runs at its own profile: the command names that panel and profile
     for m in results.find_runs(resolve("maze16", "base", "quick", None, "careful")):
         shutil.rmtree(m.dir)
     out = report._compared_claim(results, claim, None, careful)
     assert out.verdict == (
         "inconclusive (runs missing: maze16/base; make them with "
-        "`practice run fig5.10 --env maze16 --seeds 5 --profile quick`)"
+        "`practice run fig5.10 --env maze16 --seeds 5 --profile quick --reading careful`)"
     )
 
 

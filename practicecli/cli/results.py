@@ -87,8 +87,10 @@ def oracle_cmd(
     seed: Annotated[int, typer.Option("--seed", help="Seed of the simulation.")] = 0,
 ) -> None:
     """The optimal (shortest-path) policy acting ε-greedily under the reading's schedule
-    and episode cap: its expected training return per episode, and the first episode at
-    which its 10-episode mean reaches the threshold (the earliest any method can)."""
+    and episode cap: its expected training return per episode, the first episode at
+    which that expectation's 10-episode mean reaches the threshold (where a method's
+    expected curve can first), and, over the replicates, when one run's own noisy mean
+    first does (median and the range of 95% of runs)."""
     from practicecli import oracle
     from practicecli.config import MAZE_ENVS
     from practicecli.profiles import resolve
@@ -114,7 +116,9 @@ def oracle_cmd(
         sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
         return
     table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
-    for col in ("env", "shortest path", "best return", "cap", "first episode at threshold"):
+    cols = ("env", "shortest path", "best return", "cap", "expected at threshold",
+            "one run at threshold: median [95%]")  # fmt: skip
+    for col in cols:
         table.add_column(col)
     marks = [1, 10, 50, 100, 300]
     for m in marks:
@@ -124,7 +128,11 @@ def oracle_cmd(
         cells = [
             f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-" for m in marks
         ]
-        table.add_row(env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, *cells)
+        med, low, high = ("never" if v == float("inf") else f"{v:.0f}" for v in c.first_passage)
+        run = f"{med} [{low}, {high}]"
+        table.add_row(
+            env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, run, *cells
+        )
     out.print(table)
     out.print(
         f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
@@ -240,7 +248,8 @@ def _find_compare_runs(
 
     envs = [env] if env else list(ENVS)
     found: dict[str, list[list[analysis.MethodRuns]]] = {}
-    missing, missing_pairs = [], []
+    missing: list[str] = []
+    missing_pairs: dict[str, list[tuple[str, str]]] = {}  # reading name -> (env, method)
     for e in envs:
         fig = experiments.Figure(
             "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
@@ -252,7 +261,7 @@ def _find_compare_runs(
                 groups.append([fr.runs[(e, m)] for m in methods])
             elif env:
                 missing += [f"{a}/{b} ({r.name})" for a, b in fr.missing]
-                missing_pairs += fr.missing
+                missing_pairs.setdefault(r.name, []).extend(fr.missing)
         if len(groups) == len(reading_list):
             found[e] = groups
     if not found:
@@ -262,8 +271,16 @@ def _find_compare_runs(
         have = sorted({(m.env, m.profile) for m in results.manifests()})
         held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
         names = " ".join(f"--reading {r.name}" for r in reading_list)
-        pairs = missing_pairs or [(e, m) for e in envs for m in methods]
-        hint = analysis.commands_for_runs(list(dict.fromkeys(pairs)), profile, reading_list)
+        everything = [(e, m) for e in envs for m in methods]
+        hints = [  # one command per reading that lacks runs, each naming its reading
+            analysis.commands_for_runs(
+                list(dict.fromkeys(missing_pairs.get(r.name, everything))), profile, [r]
+            )
+            for r in reading_list
+            if r.name in missing_pairs or not missing_pairs
+        ]
+        made = [h.removeprefix("make them with ") for h in hints if h.startswith("make")]
+        hint = f"make them with {' and '.join(made)}" if made else hints[0]
         raise PracticeError(
             f"no finished runs for {which} in {results.root} ({names}){held}; {hint}"
         )
