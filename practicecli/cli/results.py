@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from practicecli import experiments, files, markdown, readings, store
@@ -117,12 +118,12 @@ def oracle_cmd(
         return
     table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
     cols = ("env", "shortest path", "best return", "cap", "expected at threshold",
-            "one run at threshold: median [95%]")  # fmt: skip
+            escape("one run at threshold: median [95%]"))  # fmt: skip
     for col in cols:
         table.add_column(col)
     marks = [1, 10, 50, 100, 300]
     for m in marks:
-        table.add_column(f"E[return] ep {m}")
+        table.add_column(escape(f"E[return] ep {m}"))  # not a rich style tag
     for env, c in curves.items():
         first = "never" if c.first_threshold_episode is None else str(c.first_threshold_episode)
         cells = [
