@@ -130,7 +130,7 @@ def claim1_by_reading(results: store.Store) -> list[tuple[str, str, str, str]]:
         line = next((d for d in o.details if d.startswith("- maze8 time")), "")
         line = line.removeprefix("- maze8 time: ").split(" → ")[0]  # the verdict has a column
         floor = oracle.oracle_for(resolve("maze8", "base", "paper", None, reading))
-        med, low, high = ("never" if v == float("inf") else f"{v:.0f}" for v in floor.first_passage)
+        med, low, high = oracle.passage_cells(floor.first_passage)
         expected = floor.first_threshold_episode
         at = f"{'never' if expected is None else expected} (expected)"
         at += f"; one run {med} [{low}, {high}]"
@@ -142,16 +142,18 @@ HEAD1 = ["reading", "oracle at 0 after (episodes)", "claim 1: episodes to 0, one
          "verdict"]  # fmt: skip
 
 
-def literal_block(where: Path, results: store.Store) -> str:
-    """docs/results.md's fig5.5 under `literal`: claim 1 per reading, the compare table,
-    the figure (once both methods have a run)."""
+def literal_block(
+    where: Path, results: store.Store, claim1: list[tuple[str, str, str, str]]
+) -> str:
+    """docs/results.md's fig5.5 under `literal`: claim 1 per reading (``claim1_by_reading``),
+    the compare table, the figure (once both methods have a run)."""
     n, state = literal_state(results)
     if n == 0:
         return (
             f"No fig5.5 run under `{LITERAL}` is banked yet (0 of 10); make them with "
             f"`practice run fig5.5 --profile paper --reading {LITERAL} --seeds 5`."
         )
-    rows = [[f"`{r}`", at, line, v] for r, at, line, v in claim1_by_reading(results)]
+    rows = [[f"`{r}`", at, line, v] for r, at, line, v in claim1]
     parts = [
         f"fig5.5 at the paper profile under `{LITERAL}` (ε = 0.99^episode, the thesis's "
         f"words read literally) beside the default reading: {state}. Claim 1's rule, "
@@ -191,7 +193,9 @@ def literal_block(where: Path, results: store.Store) -> str:
     return "\n".join(parts)
 
 
-def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
+def readme_block(
+    where: Path, results: store.Store, tables: list[str], claim1: list[tuple[str, str, str, str]]
+) -> str:
     """The README's results at the thesis's budgets: the verdicts of the maze claims,
     the figures with their commands and oracle line, the compare tables."""
     done = [m for m in results.manifests() if m.status == "done" and m.reading == "eps-per-step"]
@@ -239,7 +243,7 @@ def readme_block(where: Path, results: store.Store, tables: list[str]) -> str:
     ]
     n, lit_state = literal_state(results)
     if n:
-        lit = claim1_by_reading(results)[1][3]
+        lit = claim1[1][3]
         parts += [
             f"Under `{LITERAL}` (ε = 0.99^episode) fig5.5 at paper has {lit_state}; claim 1 "
             f"under it: **{lit}**. [docs/results.md](docs/results.md#fig55-under-literal) "
@@ -280,11 +284,13 @@ def main() -> None:
         table = r.stdout.strip() if r.returncode == 0 else ""
         tables.append(table + (f"\n\n*{env}: {missing}*" if missing else ""))
     results = store.Store(ROOT / where)
-    README.write_text(splice(README.read_text(), "gallery", readme_block(where, results, tables)))
+    claim1 = claim1_by_reading(results)  # the report's claim 1 under both readings, once
+    block = readme_block(where, results, tables, claim1)
+    README.write_text(splice(README.read_text(), "gallery", block))
     text = PAGE.read_text()
     text = splice(text, "compare", "\n\n".join(tables))
     text = splice(text, "runs", runs_table(results))
-    text = splice(text, "literal", literal_block(where, results))
+    text = splice(text, "literal", literal_block(where, results, claim1))
     PAGE.write_text(text)
     r = practice("report", "--results-dir", str(where), "--output", str(OUT / "report.md"))
     print(r.stdout.strip() or r.stderr.strip())

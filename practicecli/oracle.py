@@ -182,14 +182,15 @@ def passage_summary(first: np.ndarray) -> tuple[float, float, float]:
     return (float(q[0]), float(q[1]), float(q[2]))
 
 
+def passage_cells(summary: tuple[float, float, float], never: str = "never") -> list[str]:
+    """The (median, 2.5%, 97.5%) of a first passage as table cells: '119', ... (inf: never)."""
+    return [never if np.isinf(v) else f"{v:.0f}" for v in summary]
+
+
 def describe_passage(summary: tuple[float, float, float]) -> str:
     """'a median of 119 episodes [95% of runs: 101-136]' ('not reached' for inf)."""
-
-    def fmt(v: float) -> str:
-        return "not reached" if np.isinf(v) else f"{v:.0f}"
-
-    median, low, high = summary
-    return f"a median of {fmt(median)} episodes [95% of runs: {fmt(low)}-{fmt(high)}]"
+    median, low, high = passage_cells(summary, "not reached")
+    return f"a median of {median} episodes [95% of runs: {low}-{high}]"
 
 
 @functools.lru_cache(maxsize=64)

@@ -129,7 +129,7 @@ def oracle_cmd(
         cells = [
             f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-" for m in marks
         ]
-        med, low, high = ("never" if v == float("inf") else f"{v:.0f}" for v in c.first_passage)
+        med, low, high = oracle.passage_cells(c.first_passage)
         run = f"{med} [{low}, {high}]"
         table.add_row(
             env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, run, *cells
