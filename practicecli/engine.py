@@ -34,7 +34,7 @@ from practicecli.config import RunSpec, to_dict
 from practicecli.devices import torch_threads
 from practicecli.envs import registry
 from practicecli.envs.state import env_state, restore_env_state
-from practicecli.errors import RunFailure
+from practicecli.errors import Diverged, RunFailure
 from practicecli.learner import Learner
 from practicecli.methods import (
     Collect,
@@ -428,10 +428,7 @@ class Engine:
             what = f"the {label} network's weights are not finite at"
         else:
             return
-        raise RunFailure(
-            f"run {self.run_dir.name}: {what} {self.where()}; stopped (the last good "
-            "checkpoint is kept)"
-        )
+        raise Diverged(f"run {self.run_dir.name}: {what} {self.where()}")
 
     def saved(self, status: str, error: str | None = None) -> None:
         """After a checkpoint: the rows (from the checkpointed list) and the manifest."""

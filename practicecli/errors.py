@@ -25,6 +25,17 @@ class RunFailure(PracticeError):
     exit_code = 1
 
 
+class Diverged(RunFailure):
+    """A loss or the weights stopped being finite. Never checkpointed after; the runner
+    says whether an earlier checkpoint is there to resume from (``kept_or_not``)."""
+
+    @staticmethod
+    def kept_or_not(checkpoint_exists: bool) -> str:
+        if checkpoint_exists:
+            return "the last good checkpoint is kept"
+        return "no checkpoint had been taken yet: a rerun starts over"
+
+
 class Interrupted(PracticeError):
     """SIGINT or SIGTERM: a checkpoint was written; exit 128 + the signal (130, 143)."""
 

@@ -17,7 +17,7 @@ import torch
 
 from practicecli import tblog
 from practicecli.config import RunSpec
-from practicecli.errors import RunFailure
+from practicecli.errors import Diverged
 
 
 @dataclass
@@ -114,9 +114,8 @@ class RunRecords:
             return
         mean = float(self._sum[kind].item()) / self._n[kind]
         if not np.isfinite(mean):
-            raise RunFailure(
-                f"run {run_name}: the {kind} loss became {mean} at gradient step "
-                f"{grad_step}; stopped (the last good checkpoint is kept)"
+            raise Diverged(
+                f"run {run_name}: the {kind} loss became {mean} at gradient step {grad_step}"
             )
         step_row = {
             "kind": kind,

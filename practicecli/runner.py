@@ -13,7 +13,7 @@ import torch
 from practicecli import store
 from practicecli.config import RunSpec
 from practicecli.engine import Engine
-from practicecli.errors import RunFailure, disk_error
+from practicecli.errors import Diverged, RunFailure, disk_error
 from practicecli.progress import NullReporter, Reporter
 
 
@@ -77,6 +77,11 @@ def run_one(
             return RunResult(
                 run_dir.path, "done", c.episode, c.env_step, c.env_interactions, c.wall_s, final
             )
+        except Diverged as exc:
+            kept = Diverged.kept_or_not(any(p.exists() for p in run_dir.checkpoints()))
+            message = f"{exc}; stopped ({kept})"
+            engine.write_failure(message)
+            raise RunFailure(message) from None
         except RunFailure as exc:
             engine.write_failure(str(exc))
             raise

@@ -105,6 +105,21 @@ def test_a_diverging_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
     assert row["state"] == "failed" and "loss became nan" in row["detail"]
 
 
+def test_a_run_that_diverges_before_any_checkpoint_says_a_rerun_starts_over(cli, tmp_path):
+    root = tmp_path / "R"
+    r = cli(
+        "run", "fig5.5", "--method", "base", *SMOKE, "--results-dir", root, "--set", "dqn.lr=1e6"
+    )  # fmt: skip
+    assert r.exit_code == 1
+    line = one_line(r.output)
+    assert "loss became nan" in line and "no checkpoint had been taken yet" in line, line
+    assert "checkpoint is kept" not in line
+    d = run_dir_of(root, "base", **{"dqn.lr": "1e6"})
+    assert not (d / CHECKPOINT).exists() and not (d / CHECKPOINT_PREV).exists()
+    m = json.loads((d / "_manifest.json").read_text())
+    assert m["status"] == "failed" and "a rerun starts over" in m["error"]
+
+
 @pytest.mark.slow  # real runs killed, damaged and resumed: seconds each
 def test_a_full_disk_ends_cleanly_and_the_run_resumes(cli, tmp_path, monkeypatch, reference):
     """ENOSPC halfway through the second checkpoint (end of the first practice)."""
@@ -179,6 +194,11 @@ def test_status_tells_every_state_apart(cli, tmp_path, monkeypatch):
     assert r.exit_code == 0, r.output
     by_method = {(row["method"], row["state"]) for row in states.values() if "method" in row}
     assert ("base", "done") in by_method
+    base = next(
+        row for row in states.values() if row.get("method") == "base" and row["state"] == "done"
+    )
+    assert (base["profile"], base["reading"]) == ("smoke", "eps-per-step")  # CLI defaults
+    assert "smoke, eps-per-step" in r.output  # the column tells profiles and readings apart
     assert ("one-step", "interrupted") in by_method
     one_step = next(row for row in states.values() if row.get("method") == "one-step")
     assert "by SIGINT at phase 2/4 (practice 4 steps (practice memory)), 2/4" in one_step["detail"]

@@ -29,7 +29,8 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
     if m is not None:
         c = m.counters
         row |= {"episodes": c.get("episode"), "updated": m.updated}
-        row |= {"env": m.env, "method": m.method, "seed": m.seed, "profile": m.profile}
+        row |= {"env": m.env, "method": m.method, "seed": m.seed}
+        row |= {"profile": m.profile, "reading": m.reading}
         try:
             where = describe_position(
                 build_schedule(m.run_spec()), c.get("phase", 0), c.get("phase_progress", 0)
@@ -61,6 +62,11 @@ def run_states(results: store.Store) -> list[dict[str, Any]]:
     return [run_state(d) for d in results.run_dirs()]
 
 
+def _minute(stamp: str | None) -> str:
+    """A manifest's ISO time stamp (UTC) to the minute, "2026-12-17 21:17"; "-" if none."""
+    return "-" if not stamp else stamp[:16].replace("T", " ")
+
+
 @app.command()
 @handle
 def status(results_dir: ResultsDir = Path("results")) -> None:
@@ -74,15 +80,17 @@ def status(results_dir: ResultsDir = Path("results")) -> None:
         out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
         return
     table = Table(title=f"Runs in {results_dir}")
-    for col in ("run", "state", "episodes", "checkpoint", "updated", "detail"):
-        table.add_column(col, overflow="fold")
+    for col in ("run", "profile, reading", "state", "episodes", "checkpoint", "updated (UTC)"):
+        table.add_column(col, overflow="fold", no_wrap=col == "profile, reading")
+    table.add_column("detail", overflow="fold")
     for r in states:
         table.add_row(
             r["run"],
+            f"{r['profile']}, {r['reading']}" if "profile" in r else "-",
             r["state"],
             "-" if r["episodes"] is None else str(r["episodes"]),
             r.get("checkpoint", "-"),
-            r["updated"] or "-",
+            _minute(r["updated"]),
             r["detail"],
         )
     out.print(table)
