@@ -389,6 +389,24 @@ def test_oracle_command_json(cli):
     assert bad.exit_code == 2 and "not a maze figure" in bad.output
 
 
+def test_oracle_command_table_has_one_column_per_maze(cli):
+    res = cli("oracle", "fig5.10", "--profile", "smoke", "--reading", "careful",
+              "--replicates", "200")  # fmt: skip
+    assert res.exit_code == 0, res.output
+    rows = {}
+    for line in res.output.splitlines():
+        cells = [c.strip() for c in line.strip("│ ").split("│")]
+        if len(cells) == 3:
+            rows[cells[0]] = cells[1:]
+    assert rows["shortest path (moves)"] == ["14", "22"]  # the two mazes of Fig. 5.1
+    assert rows["best return"] == ["17", "9"]  # 31 - 14 moves, 31 - 22 moves
+    assert rows["move cap"] == ["20", "10"]  # smoke's caps
+    assert rows["expected curve at threshold"] == ["never", "never"]  # 6 episodes
+    assert rows["one run at threshold, median [95%]"] == ["never", "never"]
+    assert rows["E[return], episode 10"] == ["-", "-"]
+    assert float(rows["E[return], episode 1"][0]) < 0  # ε = 1 in episode 1: a random walk
+
+
 # -- export and import ---------------------------------------------------------------------
 
 

@@ -117,28 +117,41 @@ def oracle_cmd(
         sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
         return
     table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
-    cols = ("env", "shortest path", "best return", "cap", "expected at threshold",
-            escape("one run at threshold: median [95%]"))  # fmt: skip
-    for col in cols:
-        table.add_column(col)
+    table.add_column("", no_wrap=True)
+    for env in curves:
+        table.add_column(env, justify="right")
     marks = [1, 10, 50, 100, 300]
+    rows: list[tuple[str, list[str]]] = [
+        ("shortest path (moves)", [str(c.shortest_path) for c in curves.values()]),
+        ("best return", [f"{c.best_return:g}" for c in curves.values()]),
+        ("move cap", [str(c.cap) for c in curves.values()]),
+        ("expected curve at threshold", [
+            "never" if c.first_threshold_episode is None else str(c.first_threshold_episode)
+            for c in curves.values()
+        ]),
+        ("one run at threshold, median [95%]", [
+            _passage_cell(oracle.passage_cells(c.first_passage)) for c in curves.values()
+        ]),
+    ]  # fmt: skip
     for m in marks:
-        table.add_column(escape(f"E[return] ep {m}"))  # not a rich style tag
-    for env, c in curves.items():
-        first = "never" if c.first_threshold_episode is None else str(c.first_threshold_episode)
-        cells = [
-            f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-" for m in marks
-        ]
-        med, low, high = oracle.passage_cells(c.first_passage)
-        run = f"{med} [{low}, {high}]"
-        table.add_row(
-            env, str(c.shortest_path), f"{c.best_return:g}", str(c.cap), first, run, *cells
-        )
+        rows.append((f"E[return], episode {m}", [
+            f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-"
+            for c in curves.values()
+        ]))  # fmt: skip
+    for label, cells in rows:
+        table.add_row(escape(label), *cells)  # escape: "[return]" is not a rich style tag
     out.print(table)
     out.print(
         f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
         markup=False,
     )
+
+
+def _passage_cell(cells: list[str]) -> str:
+    """'119 [101, 136]', or 'never' when no run reached it, as a table cell."""
+    if all(c == "never" for c in cells):
+        return "never"
+    return escape("{} [{}, {}]".format(*cells))  # "[never, ...]" is not a style tag
 
 
 @app.command()
