@@ -109,6 +109,22 @@ def test_compare_json(smoke_results):
     assert rows[1]["env_interactions"] == rows[1]["env_steps"] + 200
 
 
+def test_compare_table_prints_brackets_as_text(smoke_results):
+    # 6 smoke episodes never fill a 10-episode window: no seed reaches the threshold, and
+    # the cell's "[not reached, not reached]" is text, not a rich style tag to swallow.
+    r = runner.invoke(
+        app,
+        ["compare", "base", "one-step", "--results-dir", str(smoke_results / "R")],
+        env={"COLUMNS": "250"},
+    )
+    assert r.exit_code == 0, r.output
+    rows = [line for line in r.output.splitlines() if line.startswith("│")]
+    assert len(rows) == 2
+    for line in rows:
+        assert "│ not reached [not reached, not reached] (0% reached) │" in line
+    assert "episodes to 0 (median [95% CI])" in r.output
+
+
 def test_aggregate_and_report(smoke_results):
     r = invoke("aggregate", "fig5.5", "--results-dir", smoke_results / "R")
     assert r.exit_code == 0, r.output

@@ -9,12 +9,12 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.table import Table
 
 from practicecli import costs
 from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
+    PlainTable,
     PrecisionOpt,
     ResultsDir,
     app,
@@ -55,7 +55,7 @@ def _print_bench(rows: list[dict[str, Any]], as_json: bool, title: str) -> None:
         sys.stdout.write(json.dumps(rows[0] if len(rows) == 1 else rows) + "\n")
         return
     for row in rows:
-        table = Table(title=title)
+        table = PlainTable(title=title)
         table.add_column("figure")
         table.add_column("value")
         for k, v in row.items():
@@ -171,7 +171,7 @@ def bench_episodes(
     if as_json:
         sys.stdout.write(json.dumps(rows) + "\n")
     else:
-        table = Table(title=f"RL env steps per training episode, {results_dir}")
+        table = PlainTable(title=f"RL env steps per training episode, {results_dir}")
         for col in rows[0]:
             table.add_column(col.replace("_", " "), justify="right")
         for r in rows:

@@ -13,6 +13,8 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.table import Table
+from rich.text import Text
 
 from practicecli import progress, readings, store
 from practicecli.config import (
@@ -44,6 +46,18 @@ class _Console(Console):
 
 
 out = _Console()
+
+
+class PlainTable(Table):
+    """A rich table whose headers and cells are plain text, never console markup: a cell
+    such as "not reached [not reached, not reached]" or a header "E[return]" would
+    otherwise lose its brackets to rich's style-tag parser."""
+
+    def add_column(self, header: Any = "", *args: Any, **kwargs: Any) -> None:
+        super().add_column(Text(header) if isinstance(header, str) else header, *args, **kwargs)
+
+    def add_row(self, *cells: Any, **kwargs: Any) -> None:
+        super().add_row(*(Text(c) if isinstance(c, str) else c for c in cells), **kwargs)
 
 
 err = Console(stderr=True)

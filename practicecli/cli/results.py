@@ -9,11 +9,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.markup import escape
-from rich.table import Table
 
 from practicecli import experiments, files, markdown, readings, store
 from practicecli.cli.common import (
+    PlainTable,
     Profile,
     ReadingOpt,
     ResultsDir,
@@ -116,7 +115,7 @@ def oracle_cmd(
     if fmt == "json":
         sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
         return
-    table = Table(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
+    table = PlainTable(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
     table.add_column("", no_wrap=True)
     for env in curves:
         table.add_column(env, justify="right")
@@ -139,7 +138,7 @@ def oracle_cmd(
             for c in curves.values()
         ]))  # fmt: skip
     for label, cells in rows:
-        table.add_row(escape(label), *cells)  # escape: "[return]" is not a rich style tag
+        table.add_row(label, *cells)
     out.print(table)
     out.print(
         f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
@@ -151,7 +150,7 @@ def _passage_cell(cells: list[str]) -> str:
     """'119 [101, 136]', or 'never' when no run reached it, as a table cell."""
     if all(c == "never" for c in cells):
         return "never"
-    return escape("{} [{}, {}]".format(*cells))  # "[never, ...]" is not a style tag
+    return "{} [{}, {}]".format(*cells)
 
 
 @app.command()
@@ -401,7 +400,7 @@ def compare(
         if fmt == "markdown":
             sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body) + "\n")
         else:
-            table = Table(title=title)
+            table = PlainTable(title=title)
             for h in headers:
                 table.add_column(h)
             for row in body:

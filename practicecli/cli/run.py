@@ -16,12 +16,12 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
-from rich.table import Table
 
 from practicecli import costs, experiments, interrupts, store
 from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
+    PlainTable,
     PrecisionOpt,
     Profile,
     ReadingOpt,
@@ -55,7 +55,7 @@ def estimate_seconds(spec: RunSpec) -> float | None:
 def list_figures(profile: Profile = "paper") -> None:
     """Every figure and table id with its runs and an estimated cost per seed."""
     profile = check_profile(profile)
-    table = Table(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
+    table = PlainTable(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
     for col in ("id", "what", "runs", "est. cost / seed"):
         table.add_column(col)
     for fig in experiments.FIGURES.values():
@@ -235,7 +235,7 @@ def run(
         where = str(dev) if dev is not None else device
         executors.execute(plan, results.root, where, opts, reporters.__getitem__, done)
     on = f"device {dev}" if dev is not None else f"Ray, device {device}"
-    table = Table(title=f"Runs in {results_dir} (profile {profile}, {on})")
+    table = PlainTable(title=f"Runs in {results_dir} (profile {profile}, {on})")
     table.add_column("run", no_wrap=True)
     for col in ("status", "episodes", "RL steps", "interactions", "return, last 10%", "wall"):
         table.add_column(col)
@@ -337,7 +337,7 @@ def _plan_line(
 
 
 def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: int) -> None:
-    table = Table(title="Plan (dry run)")
+    table = PlainTable(title="Plan (dry run)")
     for col in ("run", "seed", "config", "state", "est. time"):
         table.add_column(col)
     total = 0.0

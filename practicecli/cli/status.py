@@ -9,10 +9,8 @@ import collections
 from pathlib import Path
 from typing import Any
 
-from rich.table import Table
-
 from practicecli import store
-from practicecli.cli.common import ResultsDir, app, handle, out
+from practicecli.cli.common import PlainTable, ResultsDir, app, handle, out
 from practicecli.errors import RunFailure, UsageError
 from practicecli.methods import build_schedule, describe_position
 
@@ -79,7 +77,7 @@ def status(results_dir: ResultsDir = Path("results")) -> None:
     if not states:
         out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
         return
-    table = Table(title=f"Runs in {results_dir}")
+    table = PlainTable(title=f"Runs in {results_dir}")
     for col in ("run", "profile, reading", "state", "episodes", "checkpoint", "updated (UTC)"):
         table.add_column(col, overflow="fold", no_wrap=col == "profile, reading")
     table.add_column("detail", overflow="fold")
