@@ -45,7 +45,7 @@ class _Console(Console):
         raise SystemExit(0)
 
 
-out = _Console()
+out = _Console(markup=False)  # nothing the CLI prints is console markup
 
 
 class PlainTable(Table):
@@ -60,7 +60,7 @@ class PlainTable(Table):
         super().add_row(*(Text(c) if isinstance(c, str) else c for c in cells), **kwargs)
 
 
-err = Console(stderr=True)
+err = Console(stderr=True, markup=False)
 
 
 def _version(value: bool) -> None:
