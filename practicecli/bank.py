@@ -59,9 +59,13 @@ def _snapshot_bytes(path: Path, mode: SnapshotMode) -> bytes:
 
 
 def copy_runs(
-    sources: list[store.Store], dest: store.Store, snapshots: SnapshotMode = "all"
+    sources: list[store.Store],
+    dest: store.Store,
+    snapshots: SnapshotMode = "all",
+    dest_flag: str = "--results-dir",
 ) -> CopyReport:
-    """Copy the finished runs of ``sources`` into ``dest`` (see the module docstring).
+    """Copy the finished runs of ``sources`` into ``dest`` (see the module docstring);
+    ``dest_flag`` is the option that named ``dest``, for the error if it cannot be written.
 
     Every conflict is found before anything is written; each run is written into a
     hidden directory and renamed into place, so a crash leaves no half-copied run.
@@ -99,7 +103,7 @@ def copy_runs(
                 continue
             todo[run.name] = run
     if todo:
-        dest.ensure_writable()
+        dest.ensure_writable(dest_flag)
     for name, run in todo.items():
         tmp = store.RunDir(dest.runs / f".copy-{name}")
         shutil.rmtree(tmp.path, ignore_errors=True)  # left by a copy that was killed

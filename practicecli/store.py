@@ -276,18 +276,17 @@ class Store:
         self.runs = self.root / "runs"
 
     # -- setup ----------------------------------------------------------------------
-    def ensure_writable(self) -> None:
-        """Create the store, or say plainly why it cannot be used."""
+    def ensure_writable(self, flag: str = "--results-dir") -> None:
+        """Create the store, or say plainly why it cannot be used (naming ``flag``, the
+        option that gave its path)."""
         if self.root.exists() and not self.root.is_dir():
-            raise UsageError(f"--results-dir {self.root}: is a file, not a directory")
+            raise UsageError(f"{flag} {self.root}: is a file, not a directory")
         try:
             self.runs.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise UsageError(
-                f"--results-dir {self.root}: cannot be created ({exc.strerror})"
-            ) from None
+            raise UsageError(f"{flag} {self.root}: cannot be created ({exc.strerror})") from None
         if not os.access(self.runs, os.W_OK):
-            raise UsageError(f"--results-dir {self.root}: is not writable")
+            raise UsageError(f"{flag} {self.root}: is not writable")
         meta = self.root / "store.json"
         if meta.exists():
             self.check_schema()

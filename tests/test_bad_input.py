@@ -117,6 +117,13 @@ def test_a_results_dir_that_is_a_file(cli, written):
     assert "is a file" in line
 
 
+def test_an_export_target_that_is_a_file_names_to(cli, written):
+    f = written / "F" / "table5.1.md"
+    args = ["export", "--results-dir", written / "R", "--to", f, "--snapshots", "none"]
+    line = bad(cli, written, *args, code=2)
+    assert line == f"error: --to {f}: is a file, not a directory"
+
+
 def test_a_results_dir_that_cannot_be_created(cli, written):
     target = written / "F" / "table5.1.md" / "results"
     line = bad(cli, written, "run", "fig5.5", *SMOKE, "--results-dir", target, code=2)

@@ -55,7 +55,8 @@ def export_runs(
         return
     if to.resolve() == src.root.resolve():
         raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
-    _print_copy(bank.copy_runs([src], store.Store(to), snapshots), f"exported to {to}")  # type: ignore[arg-type]
+    report = bank.copy_runs([src], store.Store(to), snapshots, "--to")  # type: ignore[arg-type]
+    _print_copy(report, f"exported to {to}")
 
 
 @app.command("import")
