@@ -294,6 +294,9 @@ class Store:
             files.write_json(meta, {"schema_version": SCHEMA_VERSION, "tool": "practicecli"})
 
     def check_schema(self) -> None:
+        """Refuse a results dir that is a file (usage) or a store this version cannot read."""
+        if self.root.exists() and not self.root.is_dir():
+            raise UsageError(f"--results-dir {self.root}: is a file, not a directory")
         meta = self.root / "store.json"
         if not meta.exists():
             return

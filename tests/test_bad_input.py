@@ -88,6 +88,7 @@ USAGE = [
     (["compare", "base", "--format", "xml"], ["--format xml"]),
     (["plot", "fig9.9"], ["unknown figure 'fig9.9'"]),
     (["aggregate", "fig9.9"], ["unknown figure 'fig9.9'"]),
+    (["aggregate", "fig5.5", "--profile", "fast"], ["--profile fast", "valid: paper, quick"]),
 ]
 if not torch.cuda.is_available():
     USAGE.append((["run", "fig5.5", "--device", "cuda"], ["--device cuda", "no CUDA GPU"]))
@@ -113,8 +114,27 @@ def test_a_results_dir_that_is_a_file(cli, written):
     f = written / "F" / "table5.1.md"
     line = bad(cli, written, "run", "fig5.5", *SMOKE, "--results-dir", f, code=2)
     assert str(f) in line and "is a file" in line
-    line = bad(cli, written, "status", "--results-dir", f, code=2)
-    assert "is a file" in line
+    for command in (["status"], ["plot", "fig5.5"], ["aggregate", "fig5.5"], ["compare", "base"],
+                    ["report"]):  # fmt: skip
+        line = bad(cli, written, *command, "--results-dir", f, code=2)
+        assert line == f"error: --results-dir {f}: is a file, not a directory", command
+
+
+def test_a_report_file_option_that_names_a_directory_or_sits_under_a_file(cli, written):
+    d, f = written / "F", written / "F" / "table5.1.md"
+    for flag in ("--output", "--html"):
+        line = bad(cli, written, "report", "--results-dir", written / "R", flag, d, code=2)
+        assert line == f"error: {flag} {d}: is a directory; give a file name"
+        under = f / "report.md"
+        line = bad(cli, written, "report", "--results-dir", written / "R", flag, under, code=2)
+        assert line == f"error: {flag} {under}: cannot be created ({f} is a file)"
+
+
+def test_a_figures_dir_that_is_a_file(cli, written):
+    f = written / "F" / "table5.1.md"
+    args = ["plot", "fig5.5", "--results-dir", written / "R", "--figures-dir", f]
+    line = bad(cli, written, *args, code=2)
+    assert line == f"error: --figures-dir {f}: is a file, not a directory"
 
 
 def test_an_export_target_that_is_a_file_names_to(cli, written):

@@ -190,6 +190,15 @@ def existing_store(path: Path, flag: str) -> store.Store:
     return store.Store(path)
 
 
+def check_output_file(path: Path, flag: str) -> None:
+    """A file option (``--output``, ``--html``) must name a file, checked before any work."""
+    if path.is_dir():
+        raise UsageError(f"{flag} {path}: is a directory; give a file name")
+    parent = next((p for p in path.parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise UsageError(f"{flag} {path}: cannot be created ({parent} is a file)")
+
+
 def check_env(env: str) -> None:
     from practicecli.config import ENVS
 

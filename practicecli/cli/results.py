@@ -19,6 +19,7 @@ from practicecli.cli.common import (
     SetOpt,
     app,
     check_counts,
+    check_output_file,
     check_profile,
     err,
     existing_store,
@@ -169,6 +170,8 @@ def plot(
     reading (files of a reading other than the default are named fig-READING)."""
     if profile is not None:
         check_profile(profile)
+    if figures_dir.exists() and not figures_dir.is_dir():
+        raise UsageError(f"--figures-dir {figures_dir}: is a file, not a directory")
     from practicecli import figures
 
     overrides = parse_overrides(set_ or [])
@@ -421,6 +424,8 @@ def aggregate(
     """Write <results-dir>/aggregate/<figure>.parquet: mean and 95% band over seeds."""
     from practicecli import aggregate as agg
 
+    if profile is not None:
+        check_profile(profile)
     figs = experiments.expand_targets(targets or ["all"])
     results = store.Store(results_dir)
     results.check_schema()
@@ -452,6 +457,9 @@ def report(
 
     if profile is not None:
         check_profile(profile)
+    for path, flag in ((output, "--output"), (html, "--html")):
+        if path is not None:
+            check_output_file(path, flag)
     results = store.Store(results_dir)
     results.check_schema()
     if html is not None:

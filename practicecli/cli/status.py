@@ -11,7 +11,7 @@ from typing import Any
 
 from practicecli import store
 from practicecli.cli.common import PlainTable, ResultsDir, app, handle, out
-from practicecli.errors import RunFailure, UsageError
+from practicecli.errors import RunFailure
 from practicecli.methods import build_schedule, describe_position
 
 
@@ -70,8 +70,6 @@ def _minute(stamp: str | None) -> str:
 def status(results_dir: ResultsDir = Path("results")) -> None:
     """Every run in the store: done, running (with its lock holder), interrupted, failed."""
     results = store.Store(results_dir)
-    if results.root.exists() and not results.root.is_dir():
-        raise UsageError(f"--results-dir {results_dir}: is a file, not a directory")
     results.check_schema()
     states = run_states(results)
     if not states:
