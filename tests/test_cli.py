@@ -123,6 +123,10 @@ def test_compare_table_prints_brackets_as_text(smoke_results):
     for line in rows:
         assert "│ not reached [not reached, not reached] (0% reached) │" in line
     assert "episodes to 0 (median [95% CI])" in r.output
+    twice = invoke(
+        "compare", "base", "base", "--results-dir", smoke_results / "R", "--format", "json"
+    )
+    assert [row["method"] for row in json.loads(twice.output)] == ["base"]  # named twice, one row
 
 
 def test_aggregate_and_report(smoke_results):

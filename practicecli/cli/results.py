@@ -328,6 +328,7 @@ def compare(
 
     With several --reading, each reading's runs form their own group (never averaged
     together); P(> first) is against the first method under the same reading."""
+    methods = list(dict.fromkeys(methods))  # `compare base base`: one row, not two
     for m in methods:
         if m not in METHODS:
             raise UsageError(f"unknown method {m!r} (valid: {', '.join(METHODS)})")
