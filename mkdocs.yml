@@ -19,7 +19,7 @@ nav:
   - Extending: extending.md
   - Atari: atari.md
   - Report of the banked evidence (quick): evidence/report.md
-  - The paper runs (issue 17, in progress):
+  - The paper runs (issue 17):
       - Report: evidence/paper/report.md
       - fig6.1: evidence/paper/fig6.1.md
       - table5.1: evidence/paper/table5.1.md

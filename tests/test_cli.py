@@ -109,14 +109,13 @@ def test_compare_json(smoke_results):
     assert rows[1]["env_interactions"] == rows[1]["env_steps"] + 200
 
 
-def test_compare_table_prints_brackets_as_text(smoke_results):
+def test_compare_table_prints_brackets_as_text(smoke_results, monkeypatch):
     # 6 smoke episodes never fill a 10-episode window: no seed reaches the threshold, and
     # the cell's "[not reached, not reached]" is text, not a rich style tag to swallow.
-    r = runner.invoke(
-        app,
-        ["compare", "base", "one-step", "--results-dir", str(smoke_results / "R")],
-        env={"COLUMNS": "250"},
-    )
+    from practicecli.cli import common
+
+    monkeypatch.setattr(common.out, "_width", 250)  # one line per row (COLUMNS is read once)
+    r = invoke("compare", "base", "one-step", "--results-dir", smoke_results / "R")
     assert r.exit_code == 0, r.output
     rows = [line for line in r.output.splitlines() if line.startswith("│")]
     assert len(rows) == 2
