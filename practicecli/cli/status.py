@@ -61,7 +61,7 @@ def run_states(results: store.Store) -> list[dict[str, Any]]:
 
 
 def _minute(stamp: str | None) -> str:
-    """A manifest's ISO time stamp (UTC) to the minute, "2026-12-17 21:17"; "-" if none."""
+    """A manifest's ISO time stamp (UTC) to the minute, "YYYY-MM-DD HH:MM"; "-" if none."""
     return "-" if not stamp else stamp[:16].replace("T", " ")
 
 
