@@ -178,29 +178,53 @@ def test_commands_with_no_results_name_what_is_missing(args, cli, written, tmp_p
     assert not empty.exists()
 
 
-def test_compare_names_the_command_for_exactly_the_missing_runs(cli, written):
-    """The store has maze8/base at smoke: the hint makes iterative, at the profile and
-    reading asked for, with a figure that draws it (fig5.10), and nothing else."""
+def test_compare_shows_what_exists_and_marks_what_is_missing(cli, written):
+    """The store has maze8/base at smoke (issue 40, item 1): compare shows base's row and
+    marks iterative missing in its own row, with the one command that makes it (at the
+    profile and reading asked for, through a figure that draws it: fig5.10)."""
     args = ["compare", "base", "iterative", "--env", "maze8", "--results-dir", written / "R"]
-    line = bad(cli, written, *args, "--profile", "smoke", code=1)
-    assert "no finished runs for maze8/iterative (eps-per-step)" in line
-    assert line.endswith(
-        "make them with `practice run fig5.10 --env maze8 --method iterative --seeds 5 "
-        "--profile smoke`"
+    before = fingerprint(written)
+    r = cli(*args, "--profile", "smoke")
+    assert r.exit_code == 0, r.output
+    rows = {ln.split("│")[1].strip(): ln for ln in r.output.splitlines() if ln.count("│") > 3}
+    assert rows.keys() == {"base", "iterative"}
+    assert " 1     " in rows["base"] and "(1 seed: no CI)" in rows["base"]  # item 10
+    assert "[" not in rows["base"].split("│")[7]  # final return: no "[-40.0, -40.0]"
+    assert (
+        "missing: make it with `practice run fig5.10 --env maze8 --method iterative "
+        "--seeds 5 --profile smoke`" in rows["iterative"]
     )
-    line = bad(cli, written, *args, "--profile", "smoke", "--reading", "literal", code=1)
-    assert "maze8/base (literal), maze8/iterative (literal)" in line
-    assert line.endswith(
-        "`practice run fig5.10 --env maze8 --method base --method iterative --seeds 5 "
-        "--profile smoke --reading literal`"
-    )
-    # two readings: one command per reading, each making only that reading's missing runs
+    # json: the missing method is a row of its own with its command
+    js = json.loads(cli(*args, "--profile", "smoke", "--format", "json").output)
+    assert [(j["method"], j["seeds"], j.get("command")) for j in js] == [
+        ("base", 1, None),
+        ("iterative", 0, "practice run fig5.10 --env maze8 --method iterative --seeds 5 "
+                         "--profile smoke"),
+    ]  # fmt: skip
+    # two readings: each reading's missing runs get that reading's command
     both = ["--profile", "smoke", "--reading", "eps-per-step", "--reading", "literal"]
-    line = bad(cli, written, *args, *both, code=1)
+    js = json.loads(cli(*args, *both, "--format", "json").output)
+    assert [(j["method"], j["reading"], j.get("command")) for j in js] == [
+        ("base", "eps-per-step", None),
+        ("iterative", "eps-per-step", "practice run fig5.10 --env maze8 --method iterative "
+                                      "--seeds 5 --profile smoke"),
+        ("base", "literal", "practice run fig5.5 --env maze8 --method base --seeds 5 "
+                            "--profile smoke --reading literal"),
+        ("iterative", "literal", "practice run fig5.10 --env maze8 --method iterative "
+                                 "--seeds 5 --profile smoke --reading literal"),
+    ]  # fmt: skip
+    assert fingerprint(written) == before
+
+
+def test_compare_with_nothing_names_the_runs_and_one_command(cli, written):
+    """No named method has runs: one line, the command at the profile asked for, only
+    for runs some figure makes (no pong/iterative), for one environment."""
+    line = bad(cli, written, "compare", "base", "iterative", "--env", "maze8", "--results-dir",
+               written / "R", "--profile", "smoke", "--reading", "literal", code=1)  # fmt: skip
+    assert "no finished runs of base, iterative on maze8" in line
     assert line.endswith(
-        "make them with `practice run fig5.10 --env maze8 --method iterative --seeds 5 "
-        "--profile smoke` and `practice run fig5.10 --env maze8 --method base --method "
-        "iterative --seeds 5 --profile smoke --reading literal`"
+        "make them with `practice run fig5.10 --env maze8 --method base --method iterative "
+        "--seeds 5 --profile smoke --reading literal`"
     )
     shared = ["compare", "base", "shared", "--env", "breakout", "--results-dir", written / "R"]
     line = bad(cli, written, *shared, code=1)  # no --profile: the default, paper
@@ -208,6 +232,9 @@ def test_compare_names_the_command_for_exactly_the_missing_runs(cli, written):
         "`practice run fig5.13 --env breakout --method base --method shared --seeds 5 "
         "--profile paper`"
     )
+    line = bad(cli, written, "compare", "iterative", "--results-dir", written / "R",
+               "--profile", "smoke", code=1)  # fmt: skip
+    assert line.count("practice run") == 1 and "pong" not in line
 
 
 @pytest.fixture
@@ -276,3 +303,22 @@ def test_version_names_torch_cuda_and_the_commit(cli):
     assert r.exit_code == 0
     assert r.output.startswith("practicecli 0.1.0 (commit ")
     assert f"torch {torch.__version__}" in r.output and "CUDA " in r.output
+
+
+@pytest.mark.parametrize("args", [["compare", "base", "one-step"], ["plot", "fig5.5"], ["report"]])
+def test_an_empty_store_points_at_the_banked_evidence(args, cli, copy_smoke_runs, tmp_path,
+                                                      monkeypatch):  # fmt: skip
+    """A fresh clone (issue 40, items 1 and 8): results/ is empty and evidence/ holds
+    matching runs; the one error line says where they are."""
+    copy_smoke_runs(tmp_path / "evidence" / "study", ("base", "one-step"))
+    monkeypatch.chdir(tmp_path)
+    extra = ["--figures-dir", tmp_path / "F"] if args[0] == "plot" else []
+    line = bad(cli, tmp_path, *args, "--results-dir", "results", *extra, code=1)
+    assert (
+        "results holds no runs, but the banked evidence does: add --results-dir "
+        f"{Path('evidence') / 'study'} (maze8 at smoke)" in line
+    )
+    # with no evidence/ beside it, no such hint
+    monkeypatch.chdir(tmp_path / "evidence")
+    assert "banked evidence" not in bad(cli, tmp_path, *args, "--results-dir", "results",
+                                        *extra, code=1)  # fmt: skip

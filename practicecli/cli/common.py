@@ -203,6 +203,41 @@ def existing_store(path: Path, flag: str) -> store.Store:
     return store.Store(path)
 
 
+EVIDENCE_DIR = Path("evidence")  # where a clone of the repository keeps its banked runs
+
+
+def is_empty_store(root: Path) -> bool:
+    runs = root / "runs"
+    return not runs.is_dir() or not any(runs.iterdir())
+
+
+def evidence_hint(
+    root: Path, envs: list[str] | None = None, methods: list[str] | None = None
+) -> str:
+    """Where ``root`` holds no runs and a clone's banked evidence (./evidence/*) has
+    finished runs of these environments (and methods): "results holds no runs; the
+    banked evidence does: add --results-dir evidence/paper (maze8, maze16); ". Empty
+    otherwise (the store has runs, or nothing banked matches)."""
+    if not is_empty_store(root) or not EVIDENCE_DIR.is_dir():
+        return ""
+    hits = []
+    for study in sorted(p for p in EVIDENCE_DIR.iterdir() if (p / "runs").is_dir()):
+        try:
+            held = [
+                m for m in store.Store(study).manifests()
+                if m.status == "done" and (envs is None or m.env in envs)
+                and (methods is None or m.method in methods)
+            ]  # fmt: skip
+        except PracticeError:  # a banked store this version cannot read: no hint from it
+            continue
+        if held:
+            what = ", ".join(dict.fromkeys(f"{m.env} at {m.profile}" for m in held))
+            hits.append(f"--results-dir {study} ({what})")
+    if not hits:
+        return ""
+    return f"{root} holds no runs, but the banked evidence does: add {' or '.join(hits)}; "
+
+
 def check_output_file(path: Path, flag: str) -> None:
     """A file option (``--output``, ``--html``) must name a file, checked before any work."""
     if path.is_dir():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -22,6 +23,7 @@ from practicecli.cli.common import (
     check_output_file,
     check_profile,
     err,
+    evidence_hint,
     existing_store,
     handle,
     out,
@@ -179,6 +181,7 @@ def plot(
     results = store.Store(results_dir)
     results.check_schema()
     failed = []
+    hint = evidence_hint(results_dir).removesuffix("; ")  # a fresh clone: the banked runs
     for fig in figs:
         try:
             drawn = figures.draw(
@@ -186,7 +189,8 @@ def plot(
             )
         except PracticeError as exc:
             failed.append(fig.id)
-            err.print(f"error: {exc}", markup=False, soft_wrap=True)
+            alone = f" ({hint})" if hint and len(figs) == 1 else ""
+            err.print(f"error: {exc}{alone}", markup=False, soft_wrap=True)
             continue
         files = ", ".join(str(p) for p in drawn.files)
         prof = f" (profile {drawn.profile})" if drawn.profile else ""
@@ -197,6 +201,8 @@ def plot(
                 f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}",
                 markup=False,
             )
+        if hint and len(figs) > 1:
+            err.print(hint, markup=False, soft_wrap=True)
         raise typer.Exit(1)
 
 
@@ -249,7 +255,7 @@ def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]
     return rows
 
 
-def _fmt_stay(t: Any) -> str:
+def _fmt_stay(t: Any, seeds: int = 2) -> str:
     """The secondary metric: from when the moving average stays at or above the
     threshold ('never' for a seed that ends below it)."""
     if t is None:
@@ -258,18 +264,36 @@ def _fmt_stay(t: Any) -> str:
     def f(v: float) -> str:
         return "never" if v == float("inf") else f"{v:.0f}"
 
-    return f"{f(t.median)} [{f(t.low)}, {f(t.high)}] ({t.reached:.0%} end above)"
+    return f"{f(t.median)}{_ci(t.low, t.high, seeds, f)} ({t.reached:.0%} end above)"
 
 
 def _num(v: float) -> float | str:
     return "inf" if v == float("inf") else v
 
 
-def _fmt_time(t: Any) -> str:
+def _fmt_time(t: Any, seeds: int = 2) -> str:
     def f(v: float) -> str:
         return "not reached" if v == float("inf") else f"{v:.0f}"
 
-    return f"{f(t.median)} [{f(t.low)}, {f(t.high)}] ({t.reached:.0%} reached)"
+    return f"{f(t.median)}{_ci(t.low, t.high, seeds, f)} ({t.reached:.0%} reached)"
+
+
+@dataclass
+class _Group:
+    """One reading's runs in one environment: the methods that have runs (in the order
+    named) and, for each named method without runs, the command that makes them (None
+    where no figure runs that method in that environment)."""
+
+    reading: readings.Reading
+    runs: list[analysis.MethodRuns]
+    missing: dict[str, str | None]
+
+
+def _command_for(env: str, method: str, profile: str | None, r: readings.Reading) -> str | None:
+    from practicecli import analysis
+
+    hint = analysis.commands_for_runs([(env, method)], profile, [r])
+    return hint.removeprefix("make them with ").strip("`") if hint.startswith("make") else None
 
 
 def _find_compare_runs(
@@ -279,8 +303,10 @@ def _find_compare_runs(
     profile: str | None,
     overrides: dict[str, str],
     reading_list: list[readings.Reading],
-) -> dict[str, list[list[analysis.MethodRuns]]]:
-    """Finished runs per environment: one group of the named methods per reading."""
+) -> dict[str, list[_Group]]:
+    """Per environment where at least one named method has finished runs, one group
+    per reading. An environment counts if any method has runs there; the others are
+    marked missing in its table, with the command that makes them."""
     from practicecli import analysis
     from practicecli.config import ENVS
     from practicecli.variants import VARIANTS
@@ -290,9 +316,7 @@ def _find_compare_runs(
     if env and env not in defined:
         raise UsageError(f"--env {env}: not every method named is defined there")
     envs = [env] if env else defined
-    found: dict[str, list[list[analysis.MethodRuns]]] = {}
-    missing: list[str] = []
-    missing_pairs: dict[str, list[tuple[str, str]]] = {}  # reading name -> (env, method)
+    found: dict[str, list[_Group]] = {}
     for e in envs:
         fig = experiments.Figure(
             "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
@@ -300,34 +324,50 @@ def _find_compare_runs(
         groups = []
         for r in reading_list:
             fr = analysis.load_figure_runs(results, fig, profile, overrides, reading=r)
-            if fr.runs and not fr.missing:
-                groups.append([fr.runs[(e, m)] for m in methods])
-            elif env:
-                missing += [f"{a}/{b} ({r.name})" for a, b in fr.missing]
-                missing_pairs.setdefault(r.name, []).extend(fr.missing)
-        if len(groups) == len(reading_list):
+            runs = [fr.runs[(e, m)] for m in methods if (e, m) in fr.runs]
+            missing = {
+                m: _command_for(e, m, profile or fr.profiles[e], r)
+                for m in methods
+                if (e, m) not in fr.runs
+            }
+            groups.append(_Group(r, runs, missing))
+        if any(g.runs for g in groups):
             found[e] = groups
     if not found:
-        which = (
-            ", ".join(missing) if missing else ", ".join(f"{e}/{m}" for e in envs for m in methods)
-        )
-        have = sorted({(m.env, m.profile) for m in results.manifests()})
-        held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
-        names = " ".join(f"--reading {r.name}" for r in reading_list)
-        everything = [(e, m) for e in envs for m in methods]
-        hints = [  # one command per reading that lacks runs, each naming its reading
-            analysis.commands_for_runs(
-                list(dict.fromkeys(missing_pairs.get(r.name, everything))), profile, [r]
-            )
-            for r in reading_list
-            if r.name in missing_pairs or not missing_pairs
-        ]
-        made = [h.removeprefix("make them with ") for h in hints if h.startswith("make")]
-        hint = f"make them with {' and '.join(made)}" if made else hints[0]
-        raise PracticeError(
-            f"no finished runs for {which} in {results.root} ({names}){held}; {hint}"
-        )
+        raise PracticeError(_nothing_found(results, methods, envs, env, profile, reading_list))
     return found
+
+
+def _nothing_found(
+    results: store.Store,
+    methods: list[str],
+    envs: list[str],
+    env: str | None,
+    profile: str | None,
+    reading_list: list[readings.Reading],
+) -> str:
+    """No named method has runs anywhere: what the store holds, the banked evidence
+    that has such runs, and the command that makes them (for the first environment
+    that a figure runs them in, unless --env names one)."""
+    from practicecli import analysis
+
+    names = " ".join(f"--reading {r.name}" for r in reading_list)
+    have = sorted({(m.env, m.profile) for m in results.manifests()})
+    held = "; the store holds " + ", ".join(f"{e} ({p})" for e, p in have) if have else ""
+    banked = evidence_hint(results.root, envs, methods)
+    made = []
+    for e in envs:
+        for r in reading_list:
+            hint = analysis.commands_for_runs([(e, m) for m in methods], profile, [r])
+            if hint.startswith("make"):
+                made.append(hint.removeprefix("make them with "))
+        if made:
+            break
+    others = " (--env names another environment)" if made and not env and len(envs) > 1 else ""
+    make = f"make them with {' and '.join(made)}{others}" if made else "no figure runs them"
+    which = ", ".join(methods)
+    where = f" on {env}" if env else ""
+    return f"no finished runs of {which}{where} in {results.root} ({names}){held}; {banked}{make}"
 
 
 @app.command()
@@ -378,70 +418,99 @@ def compare(
     )
     metrics_by_env = {
         e: [
-            m
-            for runs in groups
-            for m in analysis.compare_methods(runs, threshold=experiments.THRESHOLDS[e])
+            [*analysis.compare_methods(g.runs, threshold=experiments.THRESHOLDS[e])]
+            if g.runs
+            else []
+            for g in groups
         ]
         for e, groups in found.items()
     }
-    all_rows = [row for ms in metrics_by_env.values() for row in _metrics_rows(ms)]
-    if fmt == "json":
-        out.print_json(json.dumps(all_rows))
-        return
-    if fmt == "csv":
-        import pandas as pd
+    if fmt in ("json", "csv"):
+        all_rows: list[dict[str, Any]] = []
+        for e, groups in found.items():
+            for g, ms in zip(groups, metrics_by_env[e], strict=True):
+                all_rows += _metrics_rows(ms)
+                all_rows += [
+                    {"env": e, "method": m, "reading": g.reading.name, "seeds": 0,
+                     "missing": True, "command": cmd}
+                    for m, cmd in g.missing.items()
+                ]  # fmt: skip
+        if fmt == "json":
+            out.print_json(json.dumps(all_rows))
+        else:
+            import pandas as pd
 
-        sys.stdout.write(pd.DataFrame(all_rows).to_csv(index=False))
+            sys.stdout.write(pd.DataFrame(all_rows).to_csv(index=False))
         return
     for e, groups in found.items():
-        metrics = metrics_by_env[e]
-        prof = groups[0][0].spec.profile
-        thr = experiments.THRESHOLDS[e]
-        window = "10-episode" if e in ("maze8", "maze16") else "100-episode"
-        has_eval = any(m.eval_time_to_threshold is not None for m in metrics)
-        headers = [
-            "method",
-            "reading",
-            "seeds",
-            f"{metrics[0].time_unit} to {thr:g} (median [95% CI])",
-            *(["greedy eval to threshold"] if has_eval else []),
-            f"stays >= {thr:g} from (secondary)",
-            "final return [95% CI]",
-            "AUC",
-            "IQM final",
-            f"P(> {methods[0]})",
-            "interactions",
-        ]
-        body = [
-            [
+        _print_compare_table(e, groups, metrics_by_env[e], fmt)
+
+
+def _ci(lo: float, hi: float, seeds: int, f: Any = lambda v: f"{v:.1f}") -> str:
+    """' [lo, hi]', or a note where one seed gives no interval."""
+    return f" [{f(lo)}, {f(hi)}]" if seeds > 1 else " (1 seed: no CI)"
+
+
+def _print_compare_table(
+    env: str, groups: list[_Group], metrics: list[list[analysis.MethodMetrics]], fmt: str
+) -> None:
+    first = next(g.runs[0] for g in groups if g.runs)
+    prof = first.spec.profile
+    thr = experiments.THRESHOLDS[env]
+    window = "10-episode" if env in ("maze8", "maze16") else "100-episode"
+    flat = [m for ms in metrics for m in ms]
+    has_eval = any(m.eval_time_to_threshold is not None for m in flat)
+    firsts = {ms[0].method for ms in metrics if ms}
+    against = firsts.pop() if len(firsts) == 1 else "the first method shown"
+    headers = [
+        "method",
+        "reading",
+        "seeds",
+        f"{flat[0].time_unit} to {thr:g} (median [95% CI])",
+        *(["greedy eval to threshold"] if has_eval else []),
+        f"stays >= {thr:g} from (secondary)",
+        "final return [95% CI]",
+        "AUC",
+        "IQM final",
+        f"P(> {against})",
+        "interactions",
+    ]
+    body = []
+    for g, ms in zip(groups, metrics, strict=True):
+        for m in ms:
+            body.append([
                 m.method,
                 m.reading,
                 str(m.seeds),
-                _fmt_time(m.time_to_threshold),
+                _fmt_time(m.time_to_threshold, m.seeds),
                 *(
-                    [_fmt_time(m.eval_time_to_threshold) if m.eval_time_to_threshold else "-"]
+                    [_fmt_time(m.eval_time_to_threshold, m.seeds)
+                     if m.eval_time_to_threshold else "-"]
                     if has_eval
                     else []
                 ),
-                _fmt_stay(m.stay_time),
-                f"{m.final_mean:.1f} [{m.final_low:.1f}, {m.final_high:.1f}]",
+                _fmt_stay(m.stay_time, m.seeds),
+                f"{m.final_mean:.1f}{_ci(m.final_low, m.final_high, m.seeds)}",
                 f"{m.auc:.1f}",
                 f"{m.iqm_final:.1f}",
-                f"{m.poi:.2f} [{m.poi_low:.2f}, {m.poi_high:.2f}]",
+                f"{m.poi:.2f}{_ci(m.poi_low, m.poi_high, m.seeds, lambda v: f'{v:.2f}')}",
                 f"{m.env_interactions:.0f}",
-            ]
-            for m in metrics
-        ]
-        title = f"{e} (profile {prof}; threshold {thr:g} on the {window} moving average)"
-        if fmt == "markdown":
-            sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body) + "\n")
-        else:
-            table = PlainTable(title=title)
-            for h in headers:
-                table.add_column(h)
-            for row in body:
-                table.add_row(*row)
-            out.print(table)
+            ])  # fmt: skip
+        for method, cmd in g.missing.items():
+            why = (
+                f"missing: make it with `{cmd}`" if cmd else f"missing: no figure runs it on {env}"
+            )
+            body.append([method, g.reading.name, "0", why] + ["-"] * (len(headers) - 4))
+    title = f"{env} (profile {prof}; threshold {thr:g} on the {window} moving average)"
+    if fmt == "markdown":
+        sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body) + "\n")
+    else:
+        table = PlainTable(title=title)
+        for h in headers:
+            table.add_column(h)
+        for row in body:
+            table.add_row(*row)
+        out.print(table)
 
 
 @app.command()
@@ -486,8 +555,6 @@ def report(
     reading: ReadingOpt = None,
 ) -> None:
     """A markdown report: each claim of the thesis with our numbers and a verdict."""
-    from practicecli import report as rep
-
     if profile is not None:
         check_profile(profile)
     for path, flag in ((output, "--output"), (html, "--html")):
@@ -495,6 +562,24 @@ def report(
             check_output_file(path, flag)
     results = store.Store(results_dir)
     results.check_schema()
+    try:
+        _write_report(results, output, html, profile, reading)
+    except PracticeError as exc:  # an empty store on a fresh clone: name the banked runs
+        hint = evidence_hint(results_dir).removesuffix("; ")
+        if not hint:
+            raise
+        raise type(exc)(f"{exc} ({hint})") from None
+
+
+def _write_report(
+    results: store.Store,
+    output: Path | None,
+    html: Path | None,
+    profile: str | None,
+    reading: str | None,
+) -> None:
+    from practicecli import report as rep
+
     if html is not None:
         from practicecli import bench, html_report
 
