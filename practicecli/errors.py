@@ -74,6 +74,17 @@ def positive_int(flag: str, text: str, valid: str) -> int:
     return n
 
 
+def non_negative_float(flag: str, text: str, valid: str) -> float:
+    """``text`` as a number >= 0, or a UsageError naming the flag and the value."""
+    try:
+        x = float(text)
+    except ValueError:
+        x = -1.0
+    if not x >= 0:  # also NaN
+        raise UsageError(f"{flag} {text}: must be {valid}")
+    return x
+
+
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
     """'; did you mean X?' for the closest choice (the standard library's difflib), or ''."""
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.75)

@@ -279,3 +279,20 @@ def plan_runs(
                     seen.add(key)
                     plan.append((spec, seed))
     return plan
+
+
+def figures_of(
+    targets: list[str],
+    profile: str,
+    overrides: dict[str, str],
+    reading: Reading | None = None,
+) -> dict[str, list[str]]:
+    """Config hash -> the ids of the TARGETS' figures that draw that run (for the plan)."""
+    out: dict[str, list[str]] = {}
+    for fig in expand_targets(targets):
+        if needs_runs(fig):
+            for spec in fig.specs(profile, overrides, reading):
+                ids = out.setdefault(spec.config_hash, [])
+                if fig.id not in ids:
+                    ids.append(fig.id)
+    return out

@@ -45,6 +45,11 @@ from practicecli.methods import build_schedule, size
 from practicecli.overrides import parse_overrides
 from practicecli.progress import PlainReporter, RichReporter
 
+# On a terminal, `practice run` asks before a plan estimated over this many hours
+# (PRACTICE_CONFIRM_OVER_H sets another; off a terminal it never asks).
+CONFIRM_OVER_H_DEFAULT = 12.0
+CONFIRM_ENV = "PRACTICE_CONFIRM_OVER_H"
+
 
 def estimate_seconds(spec: RunSpec) -> float | None:
     return costs.estimate_seconds(spec)
@@ -153,6 +158,16 @@ def run(
             "(needs practicecli[tensorboard]).",
         ),
     ] = None,
+    yes: Annotated[
+        bool,
+        typer.Option(
+            "--yes",
+            "-y",
+            help="Start without asking, however long the estimate (on a terminal a plan "
+            f"over {CONFIRM_OVER_H_DEFAULT:g} h by the estimate asks first; off a terminal "
+            "it never asks).",
+        ),
+    ] = False,
     trust_checkpoint: Annotated[
         bool,
         typer.Option(
@@ -201,9 +216,14 @@ def run(
         if tensorboard.exists() and not tensorboard.is_dir():
             raise UsageError(f"--tensorboard {tensorboard}: is a file, not a directory")
         opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
+    n_workers = opts.workers if opts.executor == "local" else 1
+    figs = experiments.figures_of(targets, profile, overrides, reading_of(reading))
     if dry_run:
-        _print_plan(plan, results, opts.workers if opts.executor == "local" else 1)
+        _print_plan(plan, results, n_workers, figs)
         return
+    if not yes:
+        _confirm_long_plan(plan, results, n_workers, profile, figs, reading_of(reading),
+                           (targets, overrides, seed_list, method, env))  # fmt: skip
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
     if opts.address is not None:
@@ -211,7 +231,6 @@ def run(
 
         ray_executor.check_address(opts.address)  # before the progress bars
     results.ensure_writable()
-    n_workers = opts.workers if opts.executor == "local" else 1
     err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)
     summary: list[tuple[RunSpec, int, Any, float]] = []
     plain = not err.is_terminal  # a pipe, nohup, a CI log: rich would draw nothing
@@ -333,10 +352,10 @@ def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
     return _state(_manifest(results, spec, seed)) == "done"
 
 
-def _plan_line(
-    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
-) -> str:
-    """The first line of `practice run`: how much it is about to do."""
+def _plan_wall(
+    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int
+) -> tuple[int, int, float]:
+    """(runs to do, of them resumed, estimated wall seconds with ``workers`` at once)."""
     ms = [_manifest(results, spec, seed) for spec, seed in plan]
     states = [_state(m) for m in ms]
     ests = [
@@ -344,9 +363,69 @@ def _plan_line(
         for (spec, _), m, st in zip(plan, ms, states, strict=True)
         if st != "done"
     ]
-    todo = len(ests)
     wall = sum(ests) / (workers * worker_efficiency()) if workers > 1 else sum(ests)
-    resume = sum(st == "resume" for st in states)
+    return len(ests), sum(st == "resume" for st in states), wall
+
+
+def confirm_over_s() -> float:
+    """The estimate above which `practice run` asks first on a terminal (seconds)."""
+    import os
+
+    from practicecli.errors import non_negative_float
+
+    text = os.environ.get(CONFIRM_ENV)
+    if text is None:
+        return CONFIRM_OVER_H_DEFAULT * 3600
+    return non_negative_float(CONFIRM_ENV, text, "a number of hours >= 0, e.g. 12") * 3600
+
+
+def _confirm_long_plan(
+    plan: list[tuple[RunSpec, int]],
+    results: store.Store,
+    workers: int,
+    profile: str,
+    figs: dict[str, list[str]],
+    reading: Any,
+    again: tuple[Any, ...],
+) -> None:
+    """On a terminal, a plan estimated over the threshold asks before anything is
+    written, naming the cheaper profiles and what they would cost; "no" exits 0."""
+    import sys
+
+    over = confirm_over_s()  # a bad PRACTICE_CONFIRM_OVER_H is an error on or off a terminal
+    if not (sys.stdin.isatty() and err.is_terminal):
+        return  # off a terminal the plan line is printed and it starts (README)
+    _, _, wall = _plan_wall(plan, results, workers)
+    if wall <= over:
+        return
+    from practicecli.config import PROFILES
+
+    targets, overrides, seeds, methods, envs = again
+    cheaper = []
+    for p in PROFILES:
+        if p == profile:
+            continue
+        other = experiments.plan_runs(targets, p, overrides, seeds, methods, envs, reading)
+        cost = _plan_wall(other, results, workers)[2]
+        if cost < wall:
+            cheaper.append(f"--profile {p} about {fmt_duration(cost)}")
+    named = ", ".join(dict.fromkeys(f for ids in figs.values() for f in ids))
+    err.print(_plan_line(plan, results, workers, profile), markup=False, soft_wrap=True)
+    alt = f"; cheaper: {', '.join(cheaper)}" if cheaper else ""
+    question = (
+        f"{named} at profile {profile} is estimated at {fmt_duration(wall)}{alt}. "
+        "Start it? (--yes skips this question)"
+    )
+    if not typer.confirm(question, default=False, err=True):
+        err.print("not started; nothing was written", markup=False)
+        raise typer.Exit(0)
+
+
+def _plan_line(
+    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
+) -> str:
+    """The first line of `practice run`: how much it is about to do."""
+    todo, resume, wall = _plan_wall(plan, results, workers)
     return (
         f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} from a checkpoint), "
         f"{len(plan) - todo} done; estimated {fmt_duration(wall)} with {workers} at once "
@@ -354,9 +433,14 @@ def _plan_line(
     )
 
 
-def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: int) -> None:
+def _print_plan(
+    plan: list[tuple[RunSpec, int]],
+    results: store.Store,
+    workers: int,
+    figs: dict[str, list[str]],
+) -> None:
     table = PlainTable(title="Plan (dry run)")
-    for col in ("run", "seed", "config", "state", "est. time"):
+    for col in ("figure", "run", "seed", "config", "state", "est. time"):
         table.add_column(col)
     total = 0.0
     for spec, seed in plan:
@@ -371,7 +455,12 @@ def _print_plan(plan: list[tuple[RunSpec, int]], results: store.Store, workers: 
         est = _left_seconds(spec, m)
         total += est or 0.0
         table.add_row(
-            f"{spec.env.id}/{spec.arm}", str(seed), spec.config_hash, state, fmt_duration(est)
+            ", ".join(figs.get(spec.config_hash, [])),
+            f"{spec.env.id}/{spec.arm}",
+            str(seed),
+            spec.config_hash,
+            state,
+            fmt_duration(est),
         )
     out.print(table)
     line = (
