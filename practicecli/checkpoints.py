@@ -50,6 +50,17 @@ def as_tensors(obj: Any) -> Any:
 TRUST_ENV = "PRACTICE_TRUST_CHECKPOINT"  # set by `practice run --trust-checkpoint`
 
 
+def tensor_bytes(obj: Any) -> int:
+    """The bytes of the tensors in a (nested) state: what a checkpoint will hold."""
+    if isinstance(obj, torch.Tensor):
+        return obj.numel() * obj.element_size()
+    if isinstance(obj, dict):
+        return sum(tensor_bytes(v) for v in obj.values())
+    if isinstance(obj, list | tuple):
+        return sum(tensor_bytes(v) for v in obj)
+    return 0
+
+
 def trusted() -> bool:
     """Whether the user vouched for the checkpoints of this run (``--trust-checkpoint``,
     passed to worker processes in the environment): only then is an older checkpoint
@@ -159,16 +170,20 @@ class Checkpointer:
                 return True
         return False
 
-    def checkpoint(self) -> None:
+    def checkpoint(self, announce: bool = False) -> None:
         """Write the checkpoint (atomic, checksummed, the previous one kept), then the
         rows and the manifest (``saved``). Never for a diverged run (``check_finite``),
-        and not twice at one position (a signal right after a phase end)."""
+        and not twice at one position (a signal right after a phase end). ``announce``:
+        say so at once, with its size (an Atari run's replay takes 20-30 s to write)."""
         run = self.run
         if run.position() == self.last_position:
             return
         run.check_finite()
         self.written += 1
-        self.last = write(run.files, as_tensors(run.state_dict()), self.written)
+        state = as_tensors(run.state_dict())
+        if announce:
+            self.note(f"{run.files.name}: checkpointing ({tensor_bytes(state) / 1e6:,.0f} MB)…")
+        self.last = write(run.files, state, self.written)
         run.saved("running")
         self.last_time = time.monotonic()
         self.last_position = run.position()
@@ -177,10 +192,12 @@ class Checkpointer:
         """Between two steps: stop on a signal, or checkpoint when the interval is up."""
         signum = interrupts.pending()
         if signum is not None:
-            self.checkpoint()
+            before = self.written
+            self.checkpoint(announce=True)
             where = self.run.where()
             self.run.saved("interrupted", f"{interrupts.name(signum)} at {where}")
-            at = f"{self.run.files.name} checkpointed at {where}"
+            took = f" in {self.last['seconds']:.1f} s" if self.written > before else ""
+            at = f"{self.run.files.name} checkpointed at {where}{took}"
             raise Interrupted(
                 signum,
                 f"interrupted by {interrupts.name(signum)}: {at}; rerun the same command to resume",

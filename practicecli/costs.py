@@ -128,6 +128,17 @@ def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) ->
     files.write_json(path, table)
 
 
+def bf16_slowdown(force: bool = False) -> float:
+    """How many times slower a bf16 run's arithmetic is on this CPU than fp32: the
+    measured factor where bf16 is emulated (no AVX-512 BF16 or AMX), else 1
+    (``force``: the factor regardless, for the warning's words)."""
+    from practicecli.devices import bf16_missing
+
+    if not force and not bf16_missing():
+        return 1.0
+    return float(rates().get("bf16_emulated_slowdown", {"value": 1.0})["value"])
+
+
 def phase_seconds(spec: RunSpec) -> list[float] | None:
     """A rough cost of each phase of the spec's schedule, in order, on the machine the
     rates were measured on (None where a rate is missing). Atari steps before learning
@@ -138,6 +149,9 @@ def phase_seconds(spec: RunSpec) -> list[float] | None:
     practice = _value(table["seconds_per_practice_step"].get(env))
     if step is None or practice is None:
         return None
+    if spec.precision == "bf16":  # emulated bf16: every update is that much slower
+        slow = bf16_slowdown()
+        step, practice = step * slow, practice * slow
     collect = float(table["seconds_per_collect_step"]["value"])
     episode = steps_per_episode(env, spec.env.max_episode_steps, table, spec.reading)
     starts_left = spec.dqn.learning_starts  # counted once, over the run's RL env steps

@@ -99,3 +99,75 @@ def test_a_bad_confirmation_threshold_is_one_line(bad):
     assert "Traceback" not in shown
     r = invoke("run", "fig5.5", "--profile", "smoke", env={"PRACTICE_CONFIRM_OVER_H": bad})
     assert r.exit_code == 2 and "PRACTICE_CONFIRM_OVER_H" in r.output
+
+
+def test_ctrl_c_says_at_once_that_it_checkpoints_and_how_long_it_took(tmp_path):
+    """Item 5: SIGINT during an Atari run says "checkpointing (N MB)…" before writing
+    the checkpoint, then the time it took."""
+    import json
+    import signal
+
+    root = tmp_path / "R"
+    cmd = [sys.executable, "-m", "practicecli", "run", "fig5.7", "--env", "breakout",
+           "--method", "base", "--profile", "smoke", "--device", "cpu", "--results-dir",
+           root, "--set", "schedule.rl_budget=1000000"]  # fmt: skip
+    p = subprocess.Popen(list(map(str, cmd)), stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        ms = list(root.glob("runs/*/_manifest.json"))
+        if ms and json.loads(ms[0].read_text()).get("status") == "running":
+            break
+        time.sleep(0.2)
+    time.sleep(3)  # into RL training, the replay filling
+    p.send_signal(signal.SIGINT)
+    _, stderr = p.communicate(timeout=300)
+    assert p.returncode == 130, stderr[-2000:]
+    lines = stderr.splitlines()
+    (announce,) = [i for i, ln in enumerate(lines) if "checkpointing (" in ln]
+    assert lines[announce].endswith(" MB)…")
+    size = int(lines[announce].split("checkpointing (")[1].split(" MB")[0].replace(",", ""))
+    (ckpt,) = root.glob("runs/*/_checkpoint.pt")
+    assert abs(ckpt.stat().st_size / 1e6 - size) <= max(2, 0.05 * size)  # about what it said
+    done = [ln for ln in lines[announce:] if ln.startswith("interrupted by SIGINT")]
+    assert done and " s; rerun the same command to resume" in done[0], stderr[-2000:]
+
+
+def _plan_total(output: str) -> str:
+    (line,) = [ln for ln in output.splitlines() if ln.startswith("1 runs, estimated")]
+    return line.split("estimated ")[1].split(" one after")[0]
+
+
+def test_bf16_where_it_is_emulated_warns_and_the_estimate_counts_it(monkeypatch):
+    """Item 4: a CPU without AVX-512 BF16 or AMX (an AMD EPYC with AVX2 only, say; the
+    flags are the one thing a test cannot change, so cpu_info is patched) gets one
+    warning line naming the missing instructions, and an estimate 9.1x fp32's."""
+    from practicecli import costs, provenance
+    from practicecli.profiles import resolve
+
+    args = ["run", "fig5.5", "--method", "base", "--profile", "quick", "--dry-run"]
+    real = provenance.cpu_info()
+    native = bool({"avx512_bf16", "amx_bf16"} & real[1])
+    here = invoke(*args, "--precision", "bf16")
+    assert ("bf16 is emulated here" in here.output) == (not native), here.output
+    monkeypatch.setattr(provenance, "cpu_info", lambda: ("AMD EPYC", frozenset({"avx2"})))
+    fp32 = invoke(*args)
+    bf16 = invoke(*args, "--precision", "bf16")
+    assert fp32.exit_code == bf16.exit_code == 0, bf16.output
+    assert "warning" not in fp32.output
+    (warning,) = [ln for ln in bf16.output.splitlines() if ln.startswith("warning")]
+    assert warning == (
+        "warning: --precision bf16 on AMD EPYC, which has no AMX or AVX-512 BF16: bf16 is "
+        "emulated here, about 9.1x slower than fp32 (the estimates count it)"
+    )
+    import dataclasses
+
+    bf16_spec = resolve("maze8", "base", "quick", {"precision": "bf16"})
+    fp32_spec = dataclasses.replace(bf16_spec, precision="fp32")  # all else the same
+    slow = costs.estimate_seconds(bf16_spec)
+    assert slow == pytest.approx(9.1 * costs.estimate_seconds(fp32_spec))  # base: no collect
+    assert _plan_total(fp32.output) != _plan_total(bf16.output)
+    b = invoke("bench", "update", "--env", "maze8", "--precision", "bf16", "--updates", 1,
+               "--rounds", 1, "--compile", "off", "--device", "cpu")  # fmt: skip
+    assert b.exit_code == 0, b.output
+    assert b.output.startswith("warning: --precision bf16 on AMD EPYC")

@@ -50,6 +50,14 @@ SaveRatesOpt = Annotated[
 ]
 
 
+def warn_bf16(device: Any, precision: str) -> None:
+    from practicecli.devices import bf16_warning
+
+    warning = bf16_warning(device, precision)
+    if warning:
+        err.print(warning, markup=False, highlight=False, soft_wrap=True)
+
+
 def _print_bench(rows: list[dict[str, Any]], as_json: bool, title: str) -> None:
     if as_json:
         sys.stdout.write(json.dumps(rows[0] if len(rows) == 1 else rows) + "\n")
@@ -105,7 +113,9 @@ def bench_practice(
         check_env(e)
     check_precision(precision)
     check_counts(("--steps", steps), ("--rounds", rounds))
-    rows = bench.bench_practice(envs, resolve_device(device), precision, steps, rounds)
+    dev = resolve_device(device)
+    warn_bf16(dev, precision)
+    rows = bench.bench_practice(envs, dev, precision, steps, rounds)
     _print_bench(rows, as_json, "practice update")
     if save_rates is not None:
         for r in rows:
@@ -144,7 +154,9 @@ def bench_throughput(
     starts = resolve(env, "base", "paper").dqn.learning_starts
     if steps <= starts:
         raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")
-    row = bench.bench_throughput(env, steps, resolve_device(device), precision, compile_)
+    dev = resolve_device(device)
+    warn_bf16(dev, precision)
+    row = bench.bench_throughput(env, steps, dev, precision, compile_)
     _print_bench([row], as_json, f"training throughput, {env}")
     if save_rates is not None:
         source = f"practice bench throughput --env {env} --steps {steps} ({precision})"
@@ -202,9 +214,9 @@ def bench_update(
     check_counts(("--updates", updates), ("--rounds", rounds))
     from practicecli import bench_update
 
-    row = bench_update.bench_update(
-        env, resolve_device(device), precision, compile_, updates, rounds
-    )
+    dev = resolve_device(device)
+    warn_bf16(dev, precision)
+    row = bench_update.bench_update(env, dev, precision, compile_, updates, rounds)
     _print_bench([row], as_json, f"DQN update, {env}")
 
 

@@ -217,6 +217,13 @@ def run(
             raise UsageError(f"--tensorboard {tensorboard}: is a file, not a directory")
         opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
     n_workers = opts.workers if opts.executor == "local" else 1
+    if opts.executor == "local":
+        from practicecli.devices import bf16_warning
+
+        for prec in sorted({spec.precision for spec, _ in plan}):
+            warning = bf16_warning(resolve_device(device), prec)
+            if warning:
+                err.print(warning, markup=False, highlight=False, soft_wrap=True)
     figs = experiments.figures_of(targets, profile, overrides, reading_of(reading))
     if dry_run:
         _print_plan(plan, results, n_workers, figs)
