@@ -192,6 +192,11 @@ def worker_efficiency() -> float:
     return float(rates()["worker_efficiency"]["value"])
 
 
+def rates_words() -> str:
+    """Which rates the estimates rest on, in words for a table title or a plan line."""
+    return f"at the rates measured on {rates_machine()}"
+
+
 def rates_machine() -> str:
     """Where the maze8 env-step rate was measured (what the estimates mostly rest on)."""
     e = rates()["seconds_per_env_step"].get("maze8", {})

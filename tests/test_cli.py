@@ -281,7 +281,7 @@ def test_dry_run_estimates_what_is_left_of_a_run_that_resumes(tmp_path, round_ra
     args = ("run", "fig5.5", "--method", "one-step", "--seeds", 2, "--profile", "paper")
     r = invoke(*args, "--dry-run", "--results-dir", tmp_path / "R")
     assert r.exit_code == 0, r.output
-    rows = {ln.split("│")[2].strip(): ln for ln in r.output.splitlines() if spec.config_hash in ln}
+    rows = {ln.split("│")[3].strip(): ln for ln in r.output.splitlines() if spec.config_hash in ln}
     assert "new" in rows["0"] and "3.1 h" in rows["0"]  # 11,100 s
     # 75 of 300 episodes of 20 steps left: 1,500 s
     assert "resume (phase 4/4," in rows["1"] and "25 min" in rows["1"]

@@ -171,3 +171,44 @@ def test_bf16_where_it_is_emulated_warns_and_the_estimate_counts_it(monkeypatch)
                "--rounds", 1, "--compile", "off", "--device", "cpu")  # fmt: skip
     assert b.exit_code == 0, b.output
     assert b.output.startswith("warning: --precision bf16 on AMD EPYC")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["status", "--results-dir", "evidence/paper"],
+        ["compare", "base", "one-step", "--env", "maze8", "--results-dir", "evidence/paper"],
+        ["list", "--profile", "quick"],
+        ["oracle", "fig5.5", "--replicates", "20"],
+        ["readings"],
+    ],
+)
+def test_tables_come_as_table_markdown_or_json_alike(args):
+    """Item 6: --format table|markdown|json on status, compare, list, oracle, readings."""
+    import json
+
+    md = invoke(*args, "--format", "markdown")
+    assert md.exit_code == 0, md.output
+    lines = md.output.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("| "))
+    assert lines[0].startswith("**") and lines[head + 1].startswith("| --- |")
+    widths = {ln.count(" | ") for ln in lines[head:] if ln.startswith("| ")}
+    assert len(widths) == 1  # every row has the header's cells
+    js = invoke(*args, "--format", "json")
+    assert js.exit_code == 0, js.output
+    rows = json.loads(js.output)
+    assert rows and isinstance(rows, list | dict)
+    bad = invoke(*args, "--format", "xml")
+    assert (
+        bad.exit_code == 2 and "--format xml: unknown (valid: table, markdown, json" in bad.output
+    )
+
+
+def test_status_through_a_pipe_prints_at_its_natural_width():
+    """Item 6: `practice status | cat`: no column squeezed into "episo…"."""
+    r = subprocess.run([sys.executable, "-m", "practicecli", "status", "--results-dir",
+                        "evidence/paper"], capture_output=True, text=True, check=True)  # fmt: skip
+    assert "…" not in r.stdout
+    assert "┃ episodes ┃" in r.stdout
+    row = next(ln for ln in r.stdout.splitlines() if "maze8-base" in ln)
+    assert "s of wall time on" in row  # the detail column, unwrapped on the same line

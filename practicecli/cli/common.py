@@ -7,7 +7,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -177,6 +177,54 @@ SetOpt = Annotated[
     list[str] | None,
     typer.Option("--set", help="Override a spec field, KEY=VALUE (repeatable); see `show`."),
 ]
+
+
+TABLE_FORMATS = ("table", "markdown", "json")
+
+
+FormatOpt = Annotated[
+    str,
+    typer.Option(
+        "--format",
+        help="table (rich; at its natural width off a terminal), markdown or json.",
+    ),
+]
+
+
+def check_format(fmt: str, valid: tuple[str, ...] = TABLE_FORMATS) -> str:
+    if fmt not in valid:
+        raise UsageError(f"--format {fmt}: unknown (valid: {', '.join(valid)})")
+    return fmt
+
+
+def emit_table(
+    title: str,
+    headers: list[str],
+    body: Sequence[Sequence[str]],
+    fmt: str,
+    records: list[dict[str, Any]] | None = None,
+    **column: Any,
+) -> None:
+    """One table in the chosen --format: a rich table, a markdown table under its title in
+    bold, or JSON (``records`` where given: the raw values, not the cells' words)."""
+    import json
+
+    if fmt == "json":
+        rows = records
+        if rows is None:
+            rows = [dict(zip(headers, r, strict=True)) for r in body]
+        sys.stdout.write(json.dumps(rows) + "\n")
+    elif fmt == "markdown":
+        from practicecli import markdown
+
+        sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body))
+    else:
+        table = PlainTable(title=title)
+        for h in headers:
+            table.add_column(h, **column)
+        for row in body:
+            table.add_row(*row)
+        out.print(table)
 
 
 def check_profile(profile: str) -> str:

@@ -13,6 +13,8 @@ import typer
 
 from practicecli import experiments, files, markdown, readings, store
 from practicecli.cli.common import (
+    TABLE_FORMATS,
+    FormatOpt,
     PlainTable,
     Profile,
     ReadingOpt,
@@ -20,8 +22,10 @@ from practicecli.cli.common import (
     SetOpt,
     app,
     check_counts,
+    check_format,
     check_output_file,
     check_profile,
+    emit_table,
     err,
     evidence_hint,
     existing_store,
@@ -54,9 +58,28 @@ def list_readings(
         ),
     ] = None,
     profile: Annotated[str, typer.Option("--profile", help="The study's profile.")] = "quick",
+    fmt: FormatOpt = "table",
 ) -> None:
     """Every named reading of the thesis's open settings: its overrides, why it is
     plausible, and the passage it rests on (docs/readings.md has the evidence)."""
+    check_format(fmt)
+    if results_dir is not None and fmt != "table":
+        raise UsageError(f"--format {fmt}: the study's tables (--results-dir) are markdown")
+    if fmt != "table" and results_dir is None:
+        records = [
+            {"name": r.name, "default": r.name == readings.DEFAULT_READING,
+             "overrides": dict(r.overrides), "applies_to": list(r.envs), "why": r.why,
+             "passage": r.passage}
+            for r in readings.READINGS.values()
+        ]  # fmt: skip
+        body = [
+            [f"{r.name}{' (default)' if r.name == readings.DEFAULT_READING else ''}",
+             r.describe_overrides(), ", ".join(r.envs), r.why, r.passage]
+            for r in readings.READINGS.values()
+        ]  # fmt: skip
+        headers = ["reading", "overrides", "applies to", "why", "passage"]
+        emit_table("Readings", headers, body, fmt, records=records)
+        return
     if results_dir is not None:
         from practicecli import evidence
 
@@ -83,7 +106,7 @@ def oracle_cmd(
     ],
     profile: Profile = "paper",
     reading: ReadingOpt = None,
-    fmt: Annotated[str, typer.Option("--format", help="table or json.")] = "table",
+    fmt: FormatOpt = "table",
     replicates: Annotated[
         int, typer.Option("--replicates", help="Monte Carlo runs per episode.")
     ] = 1_000,
@@ -98,8 +121,7 @@ def oracle_cmd(
     from practicecli.config import MAZE_ENVS
     from practicecli.profiles import resolve
 
-    if fmt not in ("table", "json"):
-        raise UsageError(f"--format {fmt}: unknown (valid: table, json)")
+    check_format(fmt)
     check_counts(("--replicates", replicates))
     fig = experiments.get_figure(target)
     envs = [p.env for p in fig.panels if p.env in MAZE_ENVS]
@@ -118,10 +140,6 @@ def oracle_cmd(
     if fmt == "json":
         sys.stdout.write(json.dumps({e: c.as_json() for e, c in curves.items()}) + "\n")
         return
-    table = PlainTable(title=f"Oracle, {target} (reading {r.name}, profile {profile})")
-    table.add_column("", no_wrap=True)
-    for env in curves:
-        table.add_column(env, justify="right")
     marks = [1, 10, 50, 100, 300]
     rows: list[tuple[str, list[str]]] = [
         ("shortest path (moves)", [str(c.shortest_path) for c in curves.values()]),
@@ -140,9 +158,8 @@ def oracle_cmd(
             f"{c.expected_return[m - 1]:.1f}" if m <= len(c.expected_return) else "-"
             for c in curves.values()
         ]))  # fmt: skip
-    for label, cells in rows:
-        table.add_row(label, *cells)
-    out.print(table)
+    title = f"Oracle, {target} (reading {r.name}, profile {profile})"
+    emit_table(title, ["", *curves], [[label, *cells] for label, cells in rows], fmt)
     out.print(
         f"{replicates:,} replicates per episode; threshold on the {oracle.WINDOW}-episode mean",
         markup=False,
@@ -381,7 +398,7 @@ def compare(
     ] = None,
     results_dir: ResultsDir = Path("results"),
     profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
-    fmt: Annotated[str, typer.Option("--format", help="table, json, csv or markdown.")] = "table",
+    fmt: Annotated[str, typer.Option("--format", help="table, markdown, json or csv.")] = "table",
     reading: Annotated[
         list[str] | None,
         typer.Option(
@@ -402,8 +419,7 @@ def compare(
         if m not in METHODS and m not in VARIANTS:
             valid = ", ".join((*METHODS, *VARIANTS))
             raise UsageError(f"unknown method {m!r} (valid: {valid})")
-    if fmt not in ("table", "json", "csv", "markdown"):
-        raise UsageError(f"--format {fmt}: unknown (valid: table, json, csv, markdown)")
+    check_format(fmt, (*TABLE_FORMATS, "csv"))
     from practicecli import analysis
     from practicecli.config import ENVS
 

@@ -21,6 +21,7 @@ from practicecli import costs, experiments, interrupts, store
 from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
+    FormatOpt,
     PlainTable,
     PrecisionOpt,
     Profile,
@@ -29,8 +30,10 @@ from practicecli.cli.common import (
     SetOpt,
     app,
     check_compile,
+    check_format,
     check_precision,
     check_profile,
+    emit_table,
     err,
     fmt_duration,
     handle,
@@ -57,26 +60,28 @@ def estimate_seconds(spec: RunSpec) -> float | None:
 
 @app.command("list")
 @handle
-def list_figures(profile: Profile = "paper") -> None:
+def list_figures(profile: Profile = "paper", fmt: FormatOpt = "table") -> None:
     """Every figure and table id with its runs and an estimated cost per seed."""
     profile = check_profile(profile)
-    table = PlainTable(title=f"Figures and tables (cost per seed, profile {profile}, 2-core CPU)")
-    for col in ("id", "what", "runs", "est. cost / seed"):
-        table.add_column(col)
+    check_format(fmt)
+    records, rows = [], []
     for fig in experiments.FIGURES.values():
-        runs = (
-            ", ".join(f"{e}/{m}" for e, m in fig.run_keys())
-            if experiments.needs_runs(fig)
-            else "none"
-        )
+        keys = fig.run_keys() if experiments.needs_runs(fig) else []
         cost: float | None = 0.0
         if experiments.needs_runs(fig) and fig.kind == "reward":
             ests = [estimate_seconds(s) for s in fig.specs(profile)]
             cost = None if any(e is None for e in ests) else sum(e for e in ests if e is not None)
         elif experiments.needs_runs(fig):
             cost = None
-        table.add_row(fig.id, fig.title, runs, fmt_duration(cost))
-    out.print(table)
+        records.append({"id": fig.id, "what": fig.title, "runs": [f"{e}/{m}" for e, m in keys],
+                        "est_seconds_per_seed": cost})  # fmt: skip
+        rows.append((fig, keys, cost))
+    body = [
+        [fig.id, fig.title, ", ".join(f"{e}/{m}" for e, m in keys) or "none", fmt_duration(c)]
+        for fig, keys, c in rows
+    ]
+    title = f"Figures and tables (cost per seed, profile {profile}, {costs.rates_words()})"
+    emit_table(title, ["id", "what", "runs", "est. cost / seed"], body, fmt, records=records)
 
 
 @app.command()

@@ -10,7 +10,15 @@ from pathlib import Path
 from typing import Any
 
 from practicecli import store
-from practicecli.cli.common import PlainTable, ResultsDir, app, handle, out
+from practicecli.cli.common import (
+    FormatOpt,
+    ResultsDir,
+    app,
+    check_format,
+    emit_table,
+    handle,
+    out,
+)
 from practicecli.errors import RunFailure
 from practicecli.methods import build_schedule, describe_position
 
@@ -67,20 +75,19 @@ def _minute(stamp: str | None) -> str:
 
 @app.command()
 @handle
-def status(results_dir: ResultsDir = Path("results")) -> None:
+def status(results_dir: ResultsDir = Path("results"), fmt: FormatOpt = "table") -> None:
     """Every run in the store: done, running (with its lock holder), interrupted, failed."""
+    check_format(fmt)
     results = store.Store(results_dir)
     results.check_schema()
     states = run_states(results)
-    if not states:
+    if not states and fmt != "json":
         out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
         return
-    table = PlainTable(title=f"Runs in {results_dir}")
-    for col in ("run", "profile, reading", "state", "episodes", "checkpoint", "updated (UTC)"):
-        table.add_column(col, overflow="fold", no_wrap=col == "profile, reading")
-    table.add_column("detail", overflow="fold")
-    for r in states:
-        table.add_row(
+    headers = ["run", "profile, reading", "state", "episodes", "checkpoint", "updated (UTC)",
+               "detail"]  # fmt: skip
+    body = [
+        [
             r["run"],
             f"{r['profile']}, {r['reading']}" if "profile" in r else "-",
             r["state"],
@@ -88,7 +95,10 @@ def status(results_dir: ResultsDir = Path("results")) -> None:
             r.get("checkpoint", "-"),
             _minute(r["updated"]),
             r["detail"],
-        )
-    out.print(table)
-    counts = collections.Counter(r["state"] for r in states)
-    out.print(", ".join(f"{n} {k}" for k, n in counts.items()))
+        ]
+        for r in states
+    ]
+    emit_table(f"Runs in {results_dir}", headers, body, fmt, records=states, overflow="fold")
+    if fmt == "table":
+        counts = collections.Counter(r["state"] for r in states)
+        out.print(", ".join(f"{n} {k}" for k, n in counts.items()))
