@@ -17,7 +17,7 @@ from matplotlib.figure import Figure as MplFigure
 from practicecli import analysis, files, markdown, oracle, plots, stats, store
 from practicecli.config import MAZE_ENVS, METHODS, RunSpec, format_value
 from practicecli.envs import registry
-from practicecli.errors import PracticeError, RunFailure
+from practicecli.errors import PracticeError, RunFailure, UsageError
 from practicecli.experiments import THRESHOLDS, Figure, Panel, file_name
 from practicecli.profiles import resolve
 from practicecli.readings import Reading
@@ -31,19 +31,139 @@ class Drawn:
     seeds: dict[str, int]  # "env/method" -> seeds used
 
 
-def save(fig: MplFigure, figures_dir: Path, name: str) -> list[Path]:
+@dataclass(frozen=True)
+class Look:
+    """How `practice plot` draws (``--estimator``, ``--seed-lines``, ``--replace``). The
+    default is the thesis's look: the mean over seeds with its 95% band."""
+
+    estimator: str = "mean"  # stats.ESTIMATORS
+    seed_lines: bool = False  # a faint line per seed under the aggregate
+    replace: bool = False  # replace a file drawn from another store or profile
+
+    def suffix(self) -> str:
+        """What a file name says of a look other than the default: fig5.5-median-seeds."""
+        return ("" if self.estimator == "mean" else f"-{self.estimator}") + (
+            "-seeds" if self.seed_lines else ""
+        )
+
+    def words(self) -> str:
+        agg = {"mean": "mean", "median": "median", "iqm": "interquartile mean"}[self.estimator]
+        seeds = "; a faint line per seed" if self.seed_lines else ""
+        return f"{agg} over seeds with its 95% bootstrap band{seeds}"
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where a drawn file came from: written into its PNG/PDF metadata and into the
+    sidecar ``<name>.md`` beside it, and read back (as text, from the sidecar) so that a
+    draw from another store or profile never silently replaces it."""
+
+    store: str | None  # the results store as given (None: the figure reads no runs)
+    profile: str | None
+    reading: str
+    commit: str
+    look: str = ""
+    seeds: str = ""
+
+    def rows(self) -> list[tuple[str, str]]:
+        rows = [("store", self.store or "-"), ("profile", self.profile or "-"),
+                ("reading", self.reading), ("commit", self.commit)]  # fmt: skip
+        rows += [(k, v) for k, v in (("seeds", self.seeds), ("aggregate", self.look)) if v]
+        return rows
+
+    def words(self) -> str:
+        return "; ".join(f"{k} {v}" for k, v in self.rows())
+
+    def section(self) -> str:
+        return "## Drawn from\n\n" + markdown.table(["", "value"], self.rows())
+
+
+def origin_of(
+    results: store.Store | None,
+    profile: str | None,
+    reading: Reading | str | None,
+    look: Look | None = None,
+    seeds: dict[str, int] | None = None,
+) -> Origin:
+    from practicecli import __version__, provenance, readings
+
+    commit = provenance.git_commit()
+    return Origin(
+        store=None if results is None else str(results.root),
+        profile=profile,
+        reading=readings.get(reading).name,
+        commit=commit[:12] if commit else f"practicecli {__version__} (not a git checkout)",
+        look=look.words() if look is not None else "",
+        seeds=", ".join(f"{k} {n}" for k, n in (seeds or {}).items()),
+    )
+
+
+def drawn_from(md_path: Path) -> dict[str, str]:
+    """The "Drawn from" rows of an existing sidecar, read as text ({} if none)."""
+    if not md_path.is_file():
+        return {}
+    text = md_path.read_text(errors="replace")
+    if "## Drawn from" not in text:
+        return {}
+    rows = {}
+    for line in text.split("## Drawn from", 1)[1].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 2 and cells[0] not in ("", "---"):
+            rows[cells[0]] = cells[1]
+    return rows
+
+
+def check_replace(figures_dir: Path, name: str, origin: Origin, look: Look | None) -> None:
+    """Refuse (a usage error, nothing written) to draw over a file whose sidecar says it
+    came from another store or profile, unless ``--replace``."""
+    if (look is not None and look.replace) or origin.store is None:
+        return
+    old = drawn_from(figures_dir / f"{name}.md")
+    if not old or old.get("store") in (None, "-"):
+        return  # drawn by an older version, or by no store: nothing to compare
+    mine = dict(origin.rows())
+    if old.get("store") == mine["store"] and old.get("profile") == mine["profile"]:
+        return
+    raise UsageError(
+        f"{figures_dir / name}.png: drawn from {old.get('store')} (profile "
+        f"{old.get('profile')}); this one is from {mine['store']} (profile {mine['profile']}): "
+        "pass --replace to replace it, or choose another --figures-dir"
+    )
+
+
+def save(
+    fig: MplFigure,
+    figures_dir: Path,
+    name: str,
+    origin: Origin,
+    look: Look | None = None,
+    md: list[str] | None = None,
+    exts: tuple[str, ...] = ("png", "pdf"),
+) -> list[Path]:
+    """Write the figure (PNG and PDF, origin in their metadata) and its sidecar
+    ``<name>.md`` (``md``, else the title, then the "Drawn from" section)."""
+    check_replace(figures_dir, name, origin, look)
+    sup = getattr(fig, "_suptitle", None)  # the figure's title, where it has one
+    title = sup.get_text() if sup is not None else name
     out = []
-    for ext in ("png", "pdf"):
+    for ext in exts:
         buf = io.BytesIO()
         # no creation date: the same runs redraw byte-identical files
-        meta = {"CreationDate": None} if ext == "pdf" else {}
+        meta = (
+            {"CreationDate": None, "Title": title, "Subject": origin.words()}
+            if ext == "pdf"
+            else {"Title": title, "Description": origin.words(), "Source": origin.commit}
+        )
         fig.savefig(buf, format=ext, dpi=150 if ext == "png" else None, bbox_inches="tight",
                     metadata=meta)  # fmt: skip
         path = figures_dir / f"{name}.{ext}"
         files.write_bytes(path, buf.getvalue())
         out.append(path)
     plt.close(fig)
-    return out
+    body = md if md is not None else [f"# {name}: {title}"]
+    md_path = figures_dir / f"{name}.md"
+    files.write_text(md_path, "\n".join(body).rstrip() + "\n\n" + origin.section())
+    return [*out, md_path]
 
 
 def _maze_image(spec: RunSpec) -> np.ndarray:
@@ -59,7 +179,8 @@ def draw_maze_layout(fig_def: Figure, figures_dir: Path, overrides: dict[str, st
         spec = resolve(panel.env, "base", "paper", overrides)
         size = registry.info(panel.env).grid
         plots.plot_image(ax, _maze_image(spec), f"Visual Maze ({size}x{size})")
-    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
+    origin = origin_of(None, None, None)
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id, origin), None, {})
 
 
 Curves = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -69,18 +190,22 @@ def _panel_curves(
     fr: analysis.FigureRuns,
     panel: Panel,
     matrix_of: Callable[[analysis.MethodRuns], tuple[np.ndarray, np.ndarray]],
-) -> tuple[np.ndarray, Curves, dict[str, int]]:
-    """Mean and 95% band over seeds of every method of a panel, on its common grid."""
+    estimator: str = "mean",
+) -> tuple[np.ndarray, Curves, dict[str, int], dict[str, np.ndarray]]:
+    """The estimator (mean by default) and 95% band over seeds of every method of a
+    panel, on its common grid; and each method's curve matrix (a row per seed)."""
     curves: Curves = {}
     n_seeds: dict[str, int] = {}
+    matrices: dict[str, np.ndarray] = {}
     grid = np.array([])
     for method in panel.methods:
         runs = fr.runs[(panel.env, method)]
         grid, matrix = matrix_of(runs)
-        mean, low, high, _count = stats.curve_band(matrix)
+        mean, low, high, _count = stats.curve_band(matrix, estimator=estimator)
         curves[method] = (mean, low, high)
         n_seeds[method] = len(runs.seeds)
-    return grid, curves, n_seeds
+        matrices[method] = matrix
+    return grid, curves, n_seeds, matrices
 
 
 def _used(panel: Panel, n_seeds: dict[str, int]) -> dict[str, int]:
@@ -94,7 +219,8 @@ def draw_atari_frame(fig_def: Figure, figures_dir: Path) -> Drawn:
     game = fig_def.panels[0].env
     fig, ax = plt.subplots(figsize=(3.2, 4.2))
     plots.plot_image(ax, raw_frame(game), f"Atari 2600 {GAMES[game]}")
-    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id), None, {})
+    origin = origin_of(None, None, None)
+    return Drawn(fig_def.id, save(fig, figures_dir, fig_def.id, origin), None, {})
 
 
 def draw_epsilon(
@@ -105,13 +231,14 @@ def draw_epsilon(
     overrides: dict[str, str],
     seeds: list[int] | None,
     reading: Reading | None = None,
+    look: Look | None = None,
 ) -> Drawn:
     """ε as logged at the end of each episode of the runs (not recomputed)."""
     fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds, reading)
     analysis.require_complete(fr)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     panel = fig_def.panels[0]
-    grid, curves, n_seeds = _panel_curves(fr, panel, analysis.epsilon_curves)
+    grid, curves, n_seeds, _ = _panel_curves(fr, panel, analysis.epsilon_curves)
     used = _used(panel, n_seeds)
     plots.plot_curves(
         ax,
@@ -124,7 +251,9 @@ def draw_epsilon(
         n_seeds=n_seeds,
     )
     fig.suptitle(fig_def.title, fontsize=10)
-    return Drawn(fig_def.id, save(fig, figures_dir, file_name(fig_def, reading)), fr.profile, used)
+    origin = origin_of(results, fr.profile, reading, Look(), used)
+    saved = save(fig, figures_dir, file_name(fig_def, reading), origin, look)
+    return Drawn(fig_def.id, saved, fr.profile, used)
 
 
 FRAMED = 8  # filters framed red: the most different maps
@@ -137,6 +266,7 @@ def draw_activations(
     profile: str | None,
     overrides: dict[str, str],
     reading: Reading | None = None,
+    look: Look | None = None,
 ) -> Drawn:
     """Conv-3 maps of one state (the first seed's start state): the practice network
     after initial practice beside the Q network after RL training, the filters least
@@ -193,7 +323,7 @@ def draw_activations(
     axes[3].text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=7)
     fig.suptitle(fig_def.title, fontsize=10)
     name = file_name(fig_def, reading)
-    saved = save(fig, figures_dir, name)
+    used = {f"{panel.env}/one-step": len(one.seeds)}
     md = [
         f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, reading "
         f"{one.spec.reading}, {len(one.seeds)} one-step seed{'' if len(one.seeds) == 1 else 's'})",
@@ -227,10 +357,9 @@ def draw_activations(
         "For one-step the dense layer (fc) is never transferred, so its low similarity "
         "holds by construction.",
     ]
-    md_path = figures_dir / f"{name}.md"
-    files.write_text(md_path, "\n".join(md) + "\n")
-    used = {f"{panel.env}/one-step": len(one.seeds)}
-    return Drawn(fig_def.id, [*saved, md_path], fr.profile, used)
+    origin = origin_of(results, fr.profile, reading, None, used)
+    saved = save(fig, figures_dir, name, origin, look, md=md)
+    return Drawn(fig_def.id, saved, fr.profile, used)
 
 
 def draw_reward(
@@ -241,15 +370,17 @@ def draw_reward(
     overrides: dict[str, str],
     seeds: list[int] | None,
     reading: Reading | None = None,
+    look: Look | None = None,
 ) -> Drawn:
+    look = look or Look()
     fr = analysis.load_figure_runs(results, fig_def, profile, overrides, seeds, reading)
     analysis.require_complete(fr)
     n = len(fig_def.panels)
     fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 4.4), squeeze=False)
     used: dict[str, int] = {}
     for ax, panel in zip(axes[0], fig_def.panels, strict=True):
-        grid, curves, n_seeds = _panel_curves(
-            fr, panel, lambda runs: analysis.seed_curves(runs)[:2]
+        grid, curves, n_seeds, matrices = _panel_curves(
+            fr, panel, lambda runs: analysis.seed_curves(runs)[:2], look.estimator
         )
         used |= _used(panel, n_seeds)
         maze = panel.env in MAZE_ENVS
@@ -267,11 +398,13 @@ def draw_reward(
             grid + 1 if maze else grid,
             curves,
             xlabel="RL episodes" if maze else "RL env steps",
-            ylabel="return per episode" if maze else "mean return of the last 100 episodes",
+            ylabel=("return per episode" if maze else "mean return of the last 100 episodes")
+            + ("" if look.estimator == "mean" else f" ({look.words().split(' over')[0]})"),
             title=f"{title}  [profile {fr.profile_of(panel.env)}, reading {spec.reading}]",
             threshold=THRESHOLDS[panel.env] if fig_def.threshold is not None else None,
             n_seeds=n_seeds,
             reference=reference,
+            seed_lines=matrices if look.seed_lines else None,
         )
         if fig_def.id == "fig5.7":
             # The thesis's two dotted lines: the convergence levels of base and one-step.
@@ -296,7 +429,9 @@ def draw_reward(
             if len(lows):
                 ax.set_ylim(bottom=max(float(np.min(lows)), -600.0), top=40.0)
     fig.suptitle(fig_def.title, fontsize=10)
-    return Drawn(fig_def.id, save(fig, figures_dir, file_name(fig_def, reading)), fr.profile, used)
+    origin = origin_of(results, fr.profile, reading, look, used)
+    name = file_name(fig_def, reading) + look.suffix()
+    return Drawn(fig_def.id, save(fig, figures_dir, name, origin, look), fr.profile, used)
 
 
 TABLE5_1_ROWS = [
@@ -365,6 +500,7 @@ def draw_table(
     profile: str | None,
     overrides: dict[str, str],
     reading: Reading | None = None,
+    look: Look | None = None,
 ) -> Drawn:
     """The hyperparameters of the runs actually in the store (else of the profile)."""
     panel = fig_def.panels[0]
@@ -388,18 +524,12 @@ def draw_table(
         )
     title = f"{fig_def.source}: {fig_def.title} (profile {used_profile}, reading {spec.reading})"
     md = [f"# {title}", "", markdown.table(["Hyperparameter", "Value"], rows).rstrip()]
-    figures_dir.mkdir(parents=True, exist_ok=True)
     name = file_name(fig_def, reading)
-    md_path = figures_dir / f"{name}.md"
-    files.write_text(md_path, "\n".join(md) + "\n")
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(rows) + 1))
     plots.plot_table(ax, rows, ("Hyperparameter", "Value"), title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
-    plt.close(fig)
-    png = figures_dir / f"{name}.png"
-    files.write_bytes(png, buf.getvalue())
-    return Drawn(fig_def.id, [md_path, png], used_profile, {})
+    origin = origin_of(results, used_profile, reading)
+    saved = save(fig, figures_dir, name, origin, look, md=md, exts=("png",))
+    return Drawn(fig_def.id, saved, used_profile, {})
 
 
 def draw(
@@ -410,6 +540,7 @@ def draw(
     overrides: dict[str, str] | None = None,
     seeds: list[int] | None = None,
     reading: Reading | None = None,
+    look: Look | None = None,
 ) -> Drawn:
     """Draw one figure or table under one reading; raise a PracticeError saying why it
     cannot be drawn."""
@@ -419,14 +550,14 @@ def draw(
     if fig_def.kind == "atari_frame":
         return draw_atari_frame(fig_def, figures_dir)
     if fig_def.kind == "reward":
-        return draw_reward(fig_def, results, figures_dir, profile, ov, seeds, reading)
+        return draw_reward(fig_def, results, figures_dir, profile, ov, seeds, reading, look)
     if fig_def.kind == "epsilon":
-        return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds, reading)
+        return draw_epsilon(fig_def, results, figures_dir, profile, ov, seeds, reading, look)
     if fig_def.kind == "activations":
-        return draw_activations(fig_def, results, figures_dir, profile, ov, reading)
+        return draw_activations(fig_def, results, figures_dir, profile, ov, reading, look)
     if fig_def.kind == "table":
-        return draw_table(fig_def, results, figures_dir, profile, ov, reading)
+        return draw_table(fig_def, results, figures_dir, profile, ov, reading, look)
     raise RunFailure(f"{fig_def.id}: the {fig_def.kind} figures are not drawn by this version yet")
 
 
-__all__ = ["Drawn", "PracticeError", "draw"]
+__all__ = ["Drawn", "Look", "Origin", "PracticeError", "draw"]

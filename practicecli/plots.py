@@ -39,11 +39,13 @@ def plot_curves(
     threshold: float | None = None,
     n_seeds: dict[str, int] | None = None,
     reference: tuple[np.ndarray, np.ndarray, str] | None = None,
+    seed_lines: dict[str, np.ndarray] | None = None,
 ) -> Axes:
     """One line per method (mean over seeds) with its 95% band; dotted threshold line;
     an optional dashed ``reference`` curve (x, y, label), e.g. the oracle's.
 
-    ``curves`` maps a method to (mean, low, high) on the common grid ``x``.
+    ``curves`` maps a method to (mean, low, high) on the common grid ``x``;
+    ``seed_lines`` a method to its curve matrix (a row per seed), drawn faintly under.
     """
     if reference is not None:
         rx, ry, rlabel = reference
@@ -53,7 +55,9 @@ def plot_curves(
         label = METHOD_LABELS.get(method, method)
         if n_seeds and method in n_seeds:
             label += f" (n={n_seeds[method]})"
-        ax.plot(x, mean, color=color, label=label, linewidth=1.4)
+        for row in (seed_lines or {}).get(method, []):
+            ax.plot(x, row, color=color, linewidth=0.6, alpha=0.35, zorder=1)
+        ax.plot(x, mean, color=color, label=label, linewidth=1.4, zorder=3)
         ax.fill_between(x, low, high, color=color, alpha=0.2, linewidth=0)
     if threshold is not None:
         ax.axhline(threshold, color="black", linestyle=":", linewidth=1.2, label="threshold")

@@ -8,6 +8,7 @@ number per seed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -43,12 +44,25 @@ def bootstrap_ci(
     return (float(res.confidence_interval.low), float(res.confidence_interval.high))
 
 
-def curve_band(matrix: np.ndarray, seed: int = BOOTSTRAP_SEED) -> tuple[np.ndarray, ...]:
-    """Mean over seeds and its 95% bootstrap band at every x of a curve matrix.
+def _iqm_axis(a: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.asarray(stats.trim_mean(a, 0.25, axis=axis))
 
-    Returns (mean, low, high, n_seeds) arrays of length n_x; only seeds with a value at
-    x count there.
+
+# The aggregate of a curve over seeds at each x (`practice plot --estimator`): each takes
+# an array and an axis, so the bootstrap runs vectorised.
+ESTIMATORS: dict[str, Any] = {"mean": np.mean, "median": np.median, "iqm": _iqm_axis}
+
+
+def curve_band(
+    matrix: np.ndarray, seed: int = BOOTSTRAP_SEED, estimator: str = "mean"
+) -> tuple[np.ndarray, ...]:
+    """An estimator over seeds (mean by default; median or IQM) and its 95% bootstrap
+    band at every x of a curve matrix.
+
+    Returns (estimate, low, high, n_seeds) arrays of length n_x; only seeds with a value
+    at x count there.
     """
+    f = ESTIMATORS[estimator]
     m = np.asarray(matrix, dtype=float)
     n_x = m.shape[1]
     mean = np.full(n_x, np.nan)
@@ -62,13 +76,13 @@ def curve_band(matrix: np.ndarray, seed: int = BOOTSTRAP_SEED) -> tuple[np.ndarr
         cols = np.nonzero(count == k)[0]
         # Seeds with values at these columns, as a (k, n_cols) block.
         block = np.array([m[~np.isnan(m[:, c]), c] for c in cols]).T
-        mean[cols] = block.mean(axis=0)
+        mean[cols] = f(block, axis=0)
         if k == 1:
             low[cols] = high[cols] = block[0]
             continue
         res = stats.bootstrap(
             (block,),
-            np.mean,
+            f,
             axis=0,
             confidence_level=CONFIDENCE,
             n_resamples=N_RESAMPLES,

@@ -110,10 +110,11 @@ def test_a_figure_saved_twice_is_byte_identical(tmp_path):
     from practicecli import figures
 
     paths = []
-    for name in ("a", "b"):
+    origin = figures.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
+    for where in ("a", "b"):
         fig, ax = plt.subplots()
         ax.plot([0, 1, 2], [1, 0, 1])
-        paths.append(figures.save(fig, tmp_path, name))
+        paths.append(figures.save(fig, tmp_path / where, "fig", origin))
     for first, second in zip(*paths, strict=True):
         assert first.suffix == second.suffix and first.read_bytes() == second.read_bytes()
     assert b"CreationDate" not in paths[0][1].read_bytes()

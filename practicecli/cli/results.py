@@ -184,9 +184,31 @@ def plot(
     profile: Annotated[str | None, typer.Option("--profile", help=PROFILE_HELP)] = None,
     reading: ReadingOpt = None,
     set_: SetOpt = None,
+    estimator: Annotated[
+        str,
+        typer.Option(
+            "--estimator", help="Reward curves: mean (the thesis's, default), median or iqm."
+        ),
+    ] = "mean",
+    seed_lines: Annotated[
+        bool,
+        typer.Option("--seed-lines", help="Reward curves: a faint line per seed under them."),
+    ] = False,
+    replace: Annotated[
+        bool,
+        typer.Option(
+            "--replace", help="Replace files drawn from another store or profile (else refused)."
+        ),
+    ] = False,
 ) -> None:
-    """Draw figures and tables from the runs in the store (PNG and PDF), under one
-    reading (files of a reading other than the default are named fig-READING)."""
+    """Draw figures and tables from the runs in the store (PNG and PDF, with a sidecar
+    NAME.md saying what they were drawn from), under one reading. Files of a reading other
+    than the default are named fig-READING; another look says so too (fig5.5-median-seeds).
+    A file drawn from another store or profile is not replaced unless --replace."""
+    from practicecli.stats import ESTIMATORS
+
+    if estimator not in ESTIMATORS:
+        raise UsageError(f"--estimator {estimator}: unknown (valid: {', '.join(ESTIMATORS)})")
     if profile is not None:
         check_profile(profile)
     if figures_dir.exists() and not figures_dir.is_dir():
@@ -197,15 +219,18 @@ def plot(
     figs = experiments.expand_targets(targets)
     results = store.Store(results_dir)
     results.check_schema()
-    failed = []
+    failed, code = [], 1
     hint = evidence_hint(results_dir).removesuffix("; ")  # a fresh clone: the banked runs
     for fig in figs:
         try:
+            look = figures.Look(estimator, seed_lines, replace)
             drawn = figures.draw(
-                fig, results, figures_dir, profile, overrides, reading=reading_of(reading)
-            )
+                fig, results, figures_dir, profile, overrides, reading=reading_of(reading),
+                look=look,
+            )  # fmt: skip
         except PracticeError as exc:
             failed.append(fig.id)
+            code = max(code, exc.exit_code)
             alone = f" ({hint})" if hint and len(figs) == 1 else ""
             err.print(f"error: {exc}{alone}", markup=False, soft_wrap=True)
             continue
@@ -220,7 +245,7 @@ def plot(
             )
         if hint and len(figs) > 1:
             err.print(hint, markup=False, soft_wrap=True)
-        raise typer.Exit(1)
+        raise typer.Exit(code)  # 2 where a figure was refused as a usage error
 
 
 def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]:
