@@ -20,6 +20,7 @@ from typing import Any
 from practicecli import files, store
 from practicecli.config import RunSpec
 from practicecli.methods import Collect, Practice, Train, build_schedule, size
+from practicecli.records import measured_rates
 
 RATES_ENV = "PRACTICE_RATES"
 
@@ -52,13 +53,79 @@ def rates_path() -> Path | None:
     return Path(path) if path else None
 
 
+CACHE_ENV = "PRACTICE_RATES_CACHE"
+RATE_KINDS = ("seconds_per_env_step", "seconds_per_practice_step", "steps_per_episode")
+
+
+def packaged_rates() -> dict[str, Any]:
+    text = resources.files("practicecli.data").joinpath("rates.json").read_text()
+    return json.loads(text)  # type: ignore[no-any-return]
+
+
 def rates() -> dict[str, Any]:
-    """The rates file: ``PRACTICE_RATES`` if set and present, else the packaged one."""
+    """The rates the estimates use: the file ``PRACTICE_RATES`` names, if set and present
+    (as it is: nothing mixed in); else the packaged ones with this machine's own
+    measurements laid over them (the user-level cache that ``practice bench calibrate``
+    writes, one section per machine)."""
     path = rates_path()
     if path is not None and path.exists():
         return json.loads(path.read_text())  # type: ignore[no-any-return]
-    text = resources.files("practicecli.data").joinpath("rates.json").read_text()
-    return json.loads(text)  # type: ignore[no-any-return]
+    table = packaged_rates()
+    mine = machine_rates()
+    for kind in RATE_KINDS:
+        table.setdefault(kind, {}).update(mine.get(kind, {}))
+    for kind in ("seconds_per_collect_step", "worker_efficiency"):
+        if kind in mine:
+            table[kind] = mine[kind]
+    return table
+
+
+def cache_path() -> Path:
+    """This user's rates cache: ``PRACTICE_RATES_CACHE``, else under XDG_CACHE_HOME
+    (default ~/.cache) as practicecli/rates.json."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "practicecli" / "rates.json"
+
+
+def machine_key() -> str:
+    """This machine as the cache knows it: the CPU in a few words and its cores."""
+    from practicecli.provenance import cpu_info, describe_cpu
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return f"{describe_cpu(*cpu_info())}, {cores} cores"
+
+
+def _read_cache() -> dict[str, Any]:
+    """The cache file as data ({} if missing or unreadable: it is only ever a speed-up)."""
+    try:
+        data = json.loads(cache_path().read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def machine_rates() -> dict[str, Any]:
+    """This machine's section of the cache ({} where it was never calibrated)."""
+    section = _read_cache().get("machines", {}).get(machine_key(), {})
+    return section if isinstance(section, dict) else {}
+
+
+def save_machine_rates(entries: dict[str, Any]) -> Path:
+    """Lay ``entries`` (kind -> env -> entry, or kind -> entry) over this machine's
+    section of the cache; other machines' sections are kept."""
+    data = _read_cache()
+    data["about"] = "Rates measured on each machine by `practice bench calibrate` (costs.py)."
+    section = data.setdefault("machines", {}).setdefault(machine_key(), {})
+    for kind, value in entries.items():
+        if kind in RATE_KINDS:
+            section.setdefault(kind, {}).update(value)
+        else:
+            section[kind] = value
+    path = cache_path()
+    files.write_json(path, data)
+    return path
 
 
 def _value(entry: dict[str, Any] | None) -> float | None:
@@ -113,18 +180,24 @@ def episode_lengths(results: store.Store) -> list[dict[str, Any]]:
     return out
 
 
-def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) -> None:
-    """Record measured episode lengths in a rates file, starting from the current rates."""
-    table = json.loads(path.read_text()) if path.exists() else rates()
-    known = table.setdefault("steps_per_episode", {})
-    for r in rows:
-        known[_episode_key(r["env"], r["cap"], r["reading"])] = {
+def episode_entries(rows: list[dict[str, Any]], source: str) -> dict[str, Any]:
+    """``episode_lengths`` rows as rates entries (key env@cap[@reading])."""
+    return {
+        _episode_key(r["env"], r["cap"], r["reading"]): {
             "value": r["steps_per_episode"],
             "machine": "-",
             "date": time.strftime("%Y-%m-%d"),
             "source": f"{r['steps']:,} steps / {r['episodes']:,} episodes of {r['runs']} finished "
             f"run{'' if r['runs'] == 1 else 's'} in {source}",
         }
+        for r in rows
+    }
+
+
+def save_episode_lengths(path: Path, rows: list[dict[str, Any]], source: str) -> None:
+    """Record measured episode lengths in a rates file, starting from the current rates."""
+    table = json.loads(path.read_text()) if path.exists() else rates()
+    table.setdefault("steps_per_episode", {}).update(episode_entries(rows, source))
     files.write_json(path, table)
 
 
@@ -137,6 +210,22 @@ def bf16_slowdown(force: bool = False) -> float:
     if not force and not bf16_missing():
         return 1.0
     return float(rates().get("bf16_emulated_slowdown", {"value": 1.0})["value"])
+
+
+def bf16_warning(device: Any, precision: str) -> str | None:
+    """One line for bf16 asked for on a CPU that emulates it (no AVX-512 BF16 or AMX),
+    else None."""
+    from practicecli.devices import bf16_missing
+    from practicecli.provenance import cpu_info
+
+    missing = bf16_missing()
+    if precision != "bf16" or device.type != "cpu" or not missing:
+        return None
+    return (
+        f"warning: --precision bf16 on {cpu_info()[0]}, which has no {' or '.join(missing)}: "
+        f"bf16 is emulated here, about {bf16_slowdown(force=True):g}x slower than fp32 "
+        "(the estimates count it)"
+    )
 
 
 def phase_seconds(spec: RunSpec) -> list[float] | None:
@@ -194,7 +283,22 @@ def worker_efficiency() -> float:
 
 def rates_words() -> str:
     """Which rates the estimates rest on, in words for a table title or a plan line."""
-    return f"at the rates measured on {rates_machine()}"
+    if rates_path() is not None and rates_path().exists():  # type: ignore[union-attr]
+        return f"at the rates of {rates_path()} (PRACTICE_RATES)"
+    mine = machine_rates()
+    if mine:
+        dates = sorted(
+            e.get("date", "?")
+            for kind in RATE_KINDS
+            for e in mine.get(kind, {}).values()
+            if isinstance(e, dict)
+        )
+        when = f", calibrated {dates[-1]}" if dates else ""
+        return f"at this machine's own rates ({machine_key()}{when})"
+    return (
+        f"at the rates measured on {rates_machine()}, not this machine "
+        "(`practice bench calibrate` measures this one in about a minute)"
+    )
 
 
 def rates_machine() -> str:
@@ -218,3 +322,35 @@ def save_rate(path: Path, kind: str, env: str, seconds: float, machine: dict[str
         "source": source,
     }
     files.write_json(path, table)
+
+
+def store_rates(results: store.Store, machine: str) -> dict[str, dict[str, Any]]:
+    """Rates from the finished runs of a store that ran whole on this CPU (``machine``
+    as ``provenance.describe_cpu`` words it), as cache entries: per kind and env, the
+    median over runs. A run of fewer torch threads than this machine has cores ran as
+    one of several workers: its rate is brought to "alone" by the worker efficiency."""
+    import statistics
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    seen: dict[tuple[str, str], list[float]] = {}
+    for m in results.manifests():
+        if m.status != "done":
+            continue
+        r = m.rates or measured_rates(m)  # runs banked before rates were recorded
+        if not r or r.get("cpus") != [machine]:
+            continue
+        alone = worker_efficiency() if isinstance(r["torch_threads"], int) and (
+            r["torch_threads"] < (cores or 1)) else 1.0  # fmt: skip
+        for kind in ("seconds_per_env_step", "seconds_per_practice_step"):
+            if kind in r:
+                seen.setdefault((kind, m.env), []).append(r[kind] * alone)
+    out: dict[str, dict[str, Any]] = {}
+    for (kind, env), values in sorted(seen.items()):
+        out.setdefault(kind, {})[env] = {
+            "value": round(statistics.median(values), 6),
+            "machine": machine,
+            "date": time.strftime("%Y-%m-%d"),
+            "source": f"median of {len(values)} finished run{'s' if len(values) > 1 else ''} "
+            f"in {results.root}",
+        }
+    return out

@@ -34,21 +34,6 @@ def bf16_missing() -> list[str]:
     return [] if {"avx512_bf16", "amx_bf16"} & flags else ["AMX", "AVX-512 BF16"]
 
 
-def bf16_warning(device: torch.device, precision: str) -> str | None:
-    """One line for bf16 asked for on a CPU that emulates it, else None."""
-    missing = bf16_missing()
-    if precision != "bf16" or device.type != "cpu" or not missing:
-        return None
-    from practicecli import costs
-    from practicecli.provenance import cpu_info
-
-    slow = costs.bf16_slowdown(force=True)
-    return (
-        f"warning: --precision bf16 on {cpu_info()[0]}, which has no {' or '.join(missing)}: "
-        f"bf16 is emulated here, about {slow:g}x slower than fp32 (the estimates count it)"
-    )
-
-
 @contextlib.contextmanager
 def torch_threads(n: int | None) -> Iterator[None]:
     if n is None:

@@ -50,7 +50,7 @@ from practicecli.methods import (
     size,
 )
 from practicecli.progress import NullReporter, Reporter
-from practicecli.records import Counters, RunRecords
+from practicecli.records import Counters, RunRecords, measured_rates
 from practicecli.schedules import epsilon as epsilon_at
 from practicecli.update import arithmetic, arithmetic_notes, compile_wanted
 
@@ -480,5 +480,6 @@ class Engine:
         self.files.write_rows(self.records.rows, self.records.step_rows)
         done = self.manifest("done")
         done.files = integrity.file_hashes(self.files)  # what `practice verify` checks
+        done.rates = measured_rates(done) or None  # what the estimates learn from
         self.files.record(done)
         checkpoints.remove(self.files)

@@ -118,6 +118,8 @@ class Manifest:
     updated: str | None = None
     # a finished run's files besides this manifest: relative path -> sha256 (integrity.py)
     files: dict[str, str] | None = None
+    # a finished run's own cost per unit (costs.measured_rates), for the estimates
+    rates: dict[str, Any] | None = None
     schema_version: int = SCHEMA_VERSION
     extra: dict[str, Any] = field(default_factory=dict, repr=False)
     dir: Path | None = field(default=None, compare=False, repr=False)
@@ -148,6 +150,8 @@ class Manifest:
         out[LAST_CHECKPOINT] = out.pop("checkpoint_stats")
         if out["files"] is None:  # a run in progress, or one finished before hashes existed
             del out["files"]
+        if out["rates"] is None:  # likewise: written when a run finishes
+            del out["rates"]
         return out | out.pop("extra")
 
     def run_spec(self) -> RunSpec:

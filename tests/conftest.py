@@ -14,6 +14,9 @@ torch.set_num_threads(max(1, min(2, os.cpu_count() or 1) // _WORKERS))
 # the default, would start one process per core for maze plans); tests/test_executors.py
 # tests the default.
 os.environ.setdefault("PRACTICE_WORKERS", "1")
+# The estimates never read the developer's own rates cache (`practice bench calibrate`):
+# tests that calibrate point PRACTICE_RATES_CACHE at a file of their own.
+os.environ["PRACTICE_RATES_CACHE"] = os.path.join(os.devnull, "no-rates-cache.json")
 
 
 @pytest.fixture

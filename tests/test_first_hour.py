@@ -3,6 +3,7 @@ it (a pipe, CliRunner)."""
 
 from __future__ import annotations
 
+import json
 import os
 import pty
 import select
@@ -134,7 +135,7 @@ def test_ctrl_c_says_at_once_that_it_checkpoints_and_how_long_it_took(tmp_path):
 
 
 def _plan_total(output: str) -> str:
-    (line,) = [ln for ln in output.splitlines() if ln.startswith("1 runs, estimated")]
+    (line,) = [ln for ln in output.splitlines() if " runs, estimated " in ln]
     return line.split("estimated ")[1].split(" one after")[0]
 
 
@@ -302,3 +303,129 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
     bad = invoke("plot", "fig5.5", "--estimator", "mode", "--results-dir", tmp_path / "B")
     assert bad.exit_code == 2
     assert "--estimator mode: unknown (valid: mean, median, iqm)" in bad.output
+
+
+def _manifest(tmp_path, method="one-step", env="maze8", profile="smoke", **counters):
+    from practicecli import store
+    from practicecli.config import to_dict
+    from practicecli.profiles import resolve
+
+    spec = resolve(env, method, profile)
+    return store.Manifest(
+        run_id="r", env=env, method=method, config_hash=spec.config_hash, seed=0,
+        status="done", spec=to_dict(spec), counters=counters, torch_threads=1,
+        sessions=[{"cpu": "Test CPU (AVX2)"}],
+    ), spec  # fmt: skip
+
+
+def test_a_finished_run_records_its_own_rates_by_hand(tmp_path):
+    """Item 3: seconds per unit from the run's own phase clocks. maze8 one-step smoke:
+    200 collected transitions, 40 practice updates (docs/methods.md's smoke budgets)."""
+    from practicecli import costs
+    from practicecli.records import measured_rates
+
+    m, spec = _manifest(tmp_path, env_step=400,
+                        phase_wall_s={"train": 20.0, "practice": 8.0, "collect": 0.5})  # fmt: skip
+    counts = costs.step_counts(spec)
+    got = measured_rates(m)
+    assert got["seconds_per_env_step"] == 20.0 / 400
+    assert got["seconds_per_practice_step"] == round(8.0 / counts.practice_grad_steps, 6)
+    assert got["seconds_per_collect_step"] == round(0.5 / counts.collect_env_steps, 7)
+    assert got["torch_threads"] == 1 and got["cpus"] == ["Test CPU (AVX2)"]
+    # Atari: the learning_starts steps (no update) count 1/20, as the estimate does
+    m, spec = _manifest(tmp_path, method="base", env="pong", profile="quick", env_step=100_000,
+                        phase_wall_s={"train": 3_000.0})  # fmt: skip
+    starts = spec.dqn.learning_starts
+    assert measured_rates(m)["seconds_per_env_step"] == round(
+        3_000.0 / (100_000 - starts + starts / 20), 6
+    )
+    assert measured_rates(_manifest(tmp_path)[0]) == {}  # no clocks, no rates
+
+
+def test_the_rates_cache_is_per_machine_and_laid_over_the_packaged_rates(tmp_path, monkeypatch):
+    from practicecli import costs
+
+    monkeypatch.setenv(costs.CACHE_ENV, str(tmp_path / "cache.json"))
+    monkeypatch.delenv(costs.RATES_ENV, raising=False)
+    packaged = costs.packaged_rates()
+    assert costs.rates() == packaged and "not this machine" in costs.rates_words()
+    entry = {"value": 0.5, "machine": costs.machine_key(), "date": "2026-12-21", "source": "t"}
+    costs.save_machine_rates({"seconds_per_env_step": {"maze8": entry}})
+    data = json.loads((tmp_path / "cache.json").read_text())
+    data["machines"]["Another CPU, 64 cores"] = {"seconds_per_env_step": {"maze16": entry}}
+    (tmp_path / "cache.json").write_text(json.dumps(data))
+    costs.save_machine_rates({"seconds_per_collect_step": entry})  # keeps the other machine
+    table = costs.rates()
+    assert table["seconds_per_env_step"]["maze8"]["value"] == 0.5
+    assert table["seconds_per_env_step"]["maze16"] == packaged["seconds_per_env_step"]["maze16"]
+    assert table["seconds_per_collect_step"]["value"] == 0.5
+    assert "Another CPU, 64 cores" in json.loads((tmp_path / "cache.json").read_text())["machines"]
+    assert costs.rates_words() == (
+        f"at this machine's own rates ({costs.machine_key()}, calibrated 2026-12-21)"
+    )
+    (tmp_path / "cache.json").write_text("{not json")  # a broken cache is no cache
+    assert costs.rates() == packaged
+
+
+def test_store_rates_take_runs_of_this_cpu_and_bring_workers_to_alone(tmp_path, monkeypatch):
+    """A 1-thread run on a machine of more cores ran as one of several workers: its rate
+    times the worker efficiency is the rate alone. Runs of another CPU do not count."""
+    import os
+
+    from practicecli import costs, store
+
+    results = store.Store(tmp_path / "r")
+    results.ensure_writable()
+    for i, (wall, cpu) in enumerate([(20.0, "Test CPU (AVX2)"), (40.0, "Test CPU (AVX2)"),
+                                      (30.0, "Test CPU (AVX2)"), (1.0, "Other CPU")]):  # fmt: skip
+        m, _ = _manifest(tmp_path, env_step=400, phase_wall_s={"train": wall})
+        m.run_id, m.seed, m.sessions = f"run{i}", i, [{"cpu": cpu}]
+        d = results.runs / m.run_id
+        d.mkdir(parents=True)
+        (d / "_manifest.json").write_text(json.dumps(m.to_json()))
+    got = costs.store_rates(results, "Test CPU (AVX2)")["seconds_per_env_step"]["maze8"]
+    cores = len(os.sched_getaffinity(0))
+    eff = costs.worker_efficiency() if cores > 1 else 1.0
+    assert got["value"] == round(30.0 / 400 * eff, 6)  # the median of 20, 30, 40 s
+    assert got["source"] == f"median of 3 finished runs in {results.root}"
+
+
+@pytest.mark.slow
+def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy_smoke_runs):
+    """Item 3 through the CLI: `practice bench calibrate --env maze8` writes this
+    machine's section of the cache; the dry run then names this machine's rates, and a
+    finished run in the store counts."""
+    from practicecli.profiles import resolve
+
+    SMOKE_CAP = resolve("maze8", "base", "smoke").env.max_episode_steps
+    env = {"PRACTICE_RATES_CACHE": str(tmp_path / "cache.json"), "PRACTICE_RATES": ""}
+    before = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", env=env)
+    assert "not this machine (`practice bench calibrate` measures" in before.output
+    copy_smoke_runs(tmp_path / "R", ("base",))
+    r = invoke("bench", "calibrate", "--env", "maze8", "--json",
+               "--results-dir", tmp_path / "R", "--device", "cpu", env=env)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    body = json.loads(next(ln for ln in r.output.splitlines() if ln.startswith("{")))
+    kinds = {(x["kind"], x["env"]) for x in body["rates"]}
+    assert {("seconds_per_env_step", "maze8"), ("seconds_per_practice_step", "maze8"),
+            ("seconds_per_collect_step", "-"),
+            ("steps_per_episode", f"maze8@{SMOKE_CAP}@eps-per-step")} <= kinds  # fmt: skip
+    assert ("seconds_per_env_step", "pong") not in kinds  # only the maze asked for
+    assert ("seconds_per_env_step", "maze16") not in kinds
+    assert ("seconds_per_practice_step", "breakout") not in kinds
+    bad = invoke("bench", "calibrate", "--env", "maze9", env=env)
+    assert bad.exit_code == 2 and "--env maze9: unknown environment" in bad.output
+    assert all(x["value"] > 0 for x in body["rates"])
+    after = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", env=env)
+    assert "at this machine's own rates (" in after.output
+    from practicecli import costs
+
+    measured = {(x["kind"], x["env"]): x["value"] for x in body["rates"]}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(costs.CACHE_ENV, env["PRACTICE_RATES_CACHE"])
+        mp.delenv(costs.RATES_ENV, raising=False)
+        table = costs.rates()  # what the estimates now multiply by
+    for env_id in ("maze8",):
+        assert table["seconds_per_env_step"][env_id]["value"] == pytest.approx(
+            measured[("seconds_per_env_step", env_id)]
+        )

@@ -51,7 +51,7 @@ SaveRatesOpt = Annotated[
 
 
 def warn_bf16(device: Any, precision: str) -> None:
-    from practicecli.devices import bf16_warning
+    from practicecli.costs import bf16_warning
 
     warning = bf16_warning(device, precision)
     if warning:
@@ -232,3 +232,88 @@ def bench_memory(
 
     check_counts(("--seeds", seeds))
     _print_bench([measure(seeds)], as_json, "peak resident memory")
+
+
+@bench_app.command("calibrate")
+@handle
+def bench_calibrate(
+    results_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--results-dir",
+            help="Also learn from this store's finished runs made on this CPU (default: "
+            "results, if it holds any).",
+        ),
+    ] = None,
+    atari: Annotated[
+        bool, typer.Option("--atari/--no-atari", help="Measure Atari too (about a minute more).")
+    ] = True,
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Only these environments (repeatable).")
+    ] = None,
+    device: DeviceOpt = "auto",
+    as_json: JsonOpt = False,
+) -> None:
+    """Measure this machine's rates (about one minute; two with Atari) and save them in
+    this user's rates cache, which every later estimate (`run`, `--dry-run`, `list`) uses
+    on this machine. Finished runs of --results-dir made on this CPU count too (their own
+    clocks; they win over the short measurement), with their episode lengths."""
+    import time
+
+    from practicecli import bench, store
+    from practicecli.devices import resolve_device
+    from practicecli.provenance import cpu_info, describe_cpu
+
+    for e in env or []:
+        check_env(e)
+    t0 = time.monotonic()
+    root = results_dir if results_dir is not None else Path("results")
+    if results_dir is not None:
+        existing_store(results_dir, "--results-dir")
+    before = costs.rates()
+    measured = bench.calibrate(resolve_device(device), atari, note=lambda m: err.print(
+        f"measured {m}", markup=False, highlight=False), envs=env)  # fmt: skip
+    today = time.strftime("%Y-%m-%d")
+    key = costs.machine_key()
+    entries: dict[str, Any] = {}
+    for r in measured:
+        entry = {"value": r["value"], "machine": key, "date": today, "source": r["source"]}
+        if r["env"] is None:
+            entries[r["kind"]] = entry
+        else:
+            entries.setdefault(r["kind"], {})[r["env"]] = entry
+    from_runs: dict[str, Any] = {}
+    if (root / "runs").is_dir():
+        results = store.Store(root)
+        from_runs = costs.store_rates(results, describe_cpu(*cpu_info()))
+        for kind, envs in from_runs.items():
+            entries.setdefault(kind, {}).update(envs)
+        lengths = costs.episode_lengths(results)
+        if lengths:
+            from_runs["steps_per_episode"] = costs.episode_entries(lengths, str(root))
+            entries.setdefault("steps_per_episode", {}).update(from_runs["steps_per_episode"])
+    path = costs.save_machine_rates(entries)
+    rows = []
+    for kind, value in entries.items():
+        by_env: dict[str | None, Any] = {None: value} if "value" in value else dict(value)
+        for where, e in by_env.items():
+            old = before.get(kind, {})
+            old = old if where is None else old.get(where, {})
+            rows.append({"kind": kind, "env": where or "-", "value": e["value"],
+                         "was": old.get("value", "-"), "source": e["source"]})  # fmt: skip
+    if as_json:
+        sys.stdout.write(json.dumps({"machine": key, "cache": str(path), "rates": rows}) + "\n")
+    else:
+        table = PlainTable(title=f"Rates of this machine ({key})")
+        for col in ("kind", "env", "seconds", "was", "source"):
+            table.add_column(col)
+        for r in rows:
+            table.add_row(r["kind"], r["env"], f"{r['value']:.4g}", str(r["was"]), r["source"])
+        out.print(table)
+    err.print(
+        f"saved to {path} in {time.monotonic() - t0:.0f} s; estimates on this machine now "
+        "use these rates",
+        markup=False,
+        highlight=False,
+        soft_wrap=True,
+    )

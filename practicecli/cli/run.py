@@ -42,7 +42,7 @@ from practicecli.cli.common import (
     reading_of,
 )
 from practicecli.config import RunSpec, flatten, format_value
-from practicecli.costs import rates_machine, worker_efficiency
+from practicecli.costs import worker_efficiency
 from practicecli.errors import UsageError
 from practicecli.methods import build_schedule, size
 from practicecli.overrides import parse_overrides
@@ -223,7 +223,7 @@ def run(
         opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
     n_workers = opts.workers if opts.executor == "local" else 1
     if opts.executor == "local":
-        from practicecli.devices import bf16_warning
+        from practicecli.costs import bf16_warning
 
         for prec in sorted({spec.precision for spec, _ in plan}):
             warning = bf16_warning(resolve_device(device), prec)
@@ -441,7 +441,7 @@ def _plan_line(
     return (
         f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} from a checkpoint), "
         f"{len(plan) - todo} done; estimated {fmt_duration(wall)} with {workers} at once "
-        "(`--dry-run` shows the plan)"
+        f"{costs.rates_words()} (`--dry-run` shows the plan)"
     )
 
 
@@ -476,8 +476,7 @@ def _print_plan(
         )
     out.print(table)
     line = (
-        f"{len(plan)} runs, estimated {fmt_duration(total)} one after another at the rates "
-        f"measured on {rates_machine()}"
+        f"{len(plan)} runs, estimated {fmt_duration(total)} one after another {costs.rates_words()}"
     )
     if workers > 1:
         wall = total / (workers * worker_efficiency())
