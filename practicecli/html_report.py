@@ -215,7 +215,7 @@ def render(
                 html.escape(c.claim.figure.replace("+", ", ")),
                 inline(_short(c.claim.words, 110)),
                 badge(c.category),
-                inline(_short(_reason(c), 110)),
+                inline(_short(_reason(c), 170)),
             ]
             for c in claims
         ],
@@ -304,11 +304,20 @@ def render(
 
 
 def _reason(c: report.ClaimResult) -> str:
-    """The verdict's words after its category: the caveats, or what the numbers lean to."""
+    """The verdict's words after its category: the caveats, or what the numbers lean to;
+    where the verdict is the bare category, the judged comparisons it came from (their
+    numbers and intervals), not the run context."""
     rest = c.verdict.removeprefix(c.category).strip(" ;")
     if rest.startswith("(") and _closing(rest) == len(rest) - 1:  # one group: unwrap it
         rest = rest[1:-1]
-    return rest or (c.outcome.context or "")
+    if rest:
+        return rest
+    judged = [
+        d.removeprefix("- ").replace("**", "")
+        for d in c.outcome.details
+        if d.rstrip().endswith("**")  # a comparison's line ends in its own verdict, in bold
+    ]
+    return "; ".join(judged) or (c.outcome.context or "")
 
 
 def _closing(text: str) -> int:

@@ -80,6 +80,9 @@ def plot_image(ax: Axes, image: np.ndarray, title: str = "") -> Axes:
     return ax
 
 
+TABLE_TITLE_CHARS = 70  # a hyperparameter table's title wraps at this many characters
+
+
 def plot_table(ax: Axes, rows: Sequence[Sequence[str]], header: Sequence[str], title: str) -> Axes:
     """A hyperparameter table drawn as a figure."""
     ax.axis("off")
@@ -93,7 +96,10 @@ def plot_table(ax: Axes, rows: Sequence[Sequence[str]], header: Sequence[str], t
     table.auto_set_font_size(False)
     table.set_fontsize(8)
     table.scale(1.0, 1.3)
-    ax.set_title(title)
+    import textwrap
+
+    # wrapped to the table's width: a long title would otherwise run past both edges
+    ax.set_title(textwrap.fill(title, width=TABLE_TITLE_CHARS), fontsize=9)
     return ax
 
 

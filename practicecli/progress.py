@@ -54,6 +54,7 @@ class QueueReporter:
     def __init__(self, queue: Any, label: str) -> None:
         self.queue, self.label = queue, label
         self._pending = 0
+        self._episode: dict[str, Any] | None = None  # the latest episode not yet sent
         self._sent = time.monotonic()
 
     def _put(self, kind: str, payload: Any) -> None:
@@ -74,11 +75,17 @@ class QueueReporter:
         if self._pending:
             self._put("advance", self._pending)
             self._pending = 0
+        if self._episode is not None:
+            self._put("episode", self._episode)
+            self._episode = None
         self._sent = time.monotonic()
 
     def episode_done(self, row: dict[str, Any]) -> None:
-        if row["episode"] % 5 == 0:
-            self._put("episode", {"episode": row["episode"], "return": row["return"]})
+        """The latest episode goes with the next batch of progress (twice a second at
+        most), so the driver's label follows every episode without an event for each."""
+        self._episode = {"episode": row["episode"], "return": row["return"]}
+        if time.monotonic() - self._sent > 0.5:
+            self._flush()
 
     def note(self, message: str) -> None:
         self._put("note", message)
@@ -115,13 +122,14 @@ class RichReporter:
         self.label = label
         self.task: TaskID | None = None
         self.last_return = ""
+        self.desc = label
 
     def phase_started(
         self, index: int, count: int, name: str, total: int, unit: str, done: int = 0
     ) -> None:
         if self.task is not None:
             self.progress.remove_task(self.task)
-        desc = f"{self.label} [{index + 1}/{count}] {name}"
+        self.desc = desc = f"{self.label} [{index + 1}/{count}] {name}"
         self.task = self.progress.add_task(desc, total=max(total, 1) if total else 1)
         self.progress.update(self.task, completed=done if total else 1)
 
@@ -130,10 +138,11 @@ class RichReporter:
             self.progress.advance(self.task, amount)
 
     def episode_done(self, row: dict[str, Any]) -> None:
-        if self.task is not None and row["episode"] % 5 == 0:
+        """Every episode: the phase, then the episode and its return."""
+        if self.task is not None:
             self.progress.update(
                 self.task,
-                description=f"{self.label} ep {row['episode']} return {row['return']:.0f}",
+                description=f"{self.desc} · ep {row['episode']} return {row['return']:.0f}",
             )
 
     def note(self, message: str) -> None:
@@ -156,14 +165,20 @@ class PlainReporter:
         self.t0 = self.last = time.monotonic()
         self.last_return: float | None = None
 
-    def _line(self) -> None:
+    def _line(self, start: bool = False) -> None:
+        """At a phase's start its position only (no rate is measured yet); later the
+        rate since the start and the ETA; at its end the rate and the time it took."""
         self.last = time.monotonic()
         text = f"{self.label} {self.phase}"
         if self.total:
             spent = self.last - self.t0
             rate = (self.done - self.start_done) / spent if spent > 0 else 0.0
-            eta = fmt_duration((self.total - self.done) / rate) if rate > 0 else "-"
-            text += f": {self.done}/{self.total} {self.unit}, {rate:.3g}/s, ETA {eta}"
+            text += f": {self.done}/{self.total} {self.unit}"
+            if self.done >= self.total and not start:
+                text += f", {rate:.3g}/s, took {fmt_duration(spent)}"
+            elif not start:
+                eta = fmt_duration((self.total - self.done) / rate) if rate > 0 else "-"
+                text += f", {rate:.3g}/s, ETA {eta}"
         if self.last_return is not None:
             text += f", last return {self.last_return:.0f}"
         self.console.print(text, markup=False, highlight=False, soft_wrap=True)
@@ -174,11 +189,13 @@ class PlainReporter:
         self.phase = f"[{index + 1}/{count}] {name}"
         self.unit, self.total, self.done, self.start_done = unit, total, done, done
         self.t0 = time.monotonic()
-        self._line()
+        self._line(start=True)
 
     def advance(self, amount: int = 1) -> None:
-        self.done += amount
-        if time.monotonic() - self.last >= self.interval_s:
+        before, self.done = self.done, self.done + amount
+        if self.total and before < self.total <= self.done:
+            self._line()  # the phase is complete: its rate and time
+        elif time.monotonic() - self.last >= self.interval_s:
             self._line()
 
     def episode_done(self, row: dict[str, Any]) -> None:

@@ -429,3 +429,104 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
         assert table["seconds_per_env_step"][env_id]["value"] == pytest.approx(
             measured[("seconds_per_env_step", env_id)]
         )
+
+
+def test_piped_progress_lines_say_no_rate_before_one_is_measured_and_end_with_the_time():
+    """Item 10: off a terminal a phase's first line gives its position only (it used to
+    say "0/s, ETA -"), and its end gives the rate and the time it took."""
+    import io
+
+    from rich.console import Console
+
+    from practicecli.progress import PlainReporter
+
+    buf = io.StringIO()
+    r = PlainReporter(Console(file=buf, width=200), "maze8/base seed 0", interval_s=3600)
+    r.phase_started(0, 1, "train 3 episodes", 3, "episodes")
+    r.advance()
+    r.advance(2)
+    first, last = buf.getvalue().splitlines()
+    assert first == "maze8/base seed 0 [1/1] train 3 episodes: 0/3 episodes"
+    assert last.startswith("maze8/base seed 0 [1/1] train 3 episodes: 3/3 episodes, ")
+    assert "/s, took " in last and "ETA" not in last
+
+
+def test_a_bars_label_follows_every_episode():
+    """Item 10: the bar's label shows every episode's return, after its phase (it used to
+    change every 5 episodes, replacing the phase); a worker coalesces them in time."""
+    import io
+
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from practicecli.progress import QueueReporter, RichReporter
+
+    bars = Progress(console=Console(file=io.StringIO()))
+    overall = bars.add_task("runs", total=1)
+    r = RichReporter(bars, overall, "maze8/base seed 0")
+    r.phase_started(0, 1, "train 3 episodes", 3, "episodes")
+    labels = []
+    for episode, ret in ((1, -500.0), (2, -120.0), (3, 14.0)):
+        r.episode_done({"episode": episode, "return": ret})
+        labels.append(bars.tasks[-1].description)
+    assert labels == [
+        "maze8/base seed 0 [1/1] train 3 episodes · ep 1 return -500",
+        "maze8/base seed 0 [1/1] train 3 episodes · ep 2 return -120",
+        "maze8/base seed 0 [1/1] train 3 episodes · ep 3 return 14",
+    ]
+
+    class Queue(list):
+        put = list.append
+
+    q = Queue()
+    w = QueueReporter(q, "run")
+    for episode in (1, 2, 3):
+        w.episode_done({"episode": episode, "return": float(episode)})
+    w.phase_started(1, 2, "practice", 10, "updates")  # flushes: the latest episode first
+    assert [e for e in q if e[1] == "episode"] == [
+        ("run", "episode", {"episode": 3, "return": 3.0})
+    ]
+
+
+def test_the_html_verdict_table_gives_claim_1_its_reason(tmp_path):
+    """Item 10: a bare "inconclusive" gets the judged comparison as its "why" (the
+    difference and its interval), not the profile and seeds it was judged at."""
+    import html
+    import re
+
+    page = tmp_path / "report.html"
+    r = invoke("report", "--results-dir", "evidence/paper", "--html", page)
+    assert r.exit_code == 0, r.output
+    table = page.read_text().split('id="verdicts"')[1].split("</table>")[0]
+    row = next(tr for tr in table.split("<tr>") if 'href="#claim-1"' in tr)
+    why = html.unescape(re.sub("<[^>]+>", "", row.split("<td>")[-1]))
+    assert why.startswith("maze8 time: one-step median 39.0, base 42.0; difference one-step")
+    assert "95% CI [-222, +never]" in why and "provisional" not in why
+
+
+def test_a_tables_title_fits_its_width():
+    """Item 10: table5.1's title ran past both edges; it wraps inside the table now."""
+    import matplotlib.pyplot as plt
+
+    from practicecli import plots
+
+    title = "Table 5.1: Hyperparameters for Visual Maze (profile paper, reading eps-per-step)"
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plots.plot_table(ax, [("Mini-batch size", "50")] * 5, ("Hyperparameter", "Value"), title)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    shown = ax.title.get_window_extent(renderer)
+    table = ax.tables[0].get_window_extent(renderer)
+    assert "\n" in ax.title.get_text()
+    assert shown.x0 >= table.x0 and shown.x1 <= table.x1
+    plt.close(fig)
+
+
+def test_the_top_level_help_gives_the_first_steps_and_uncut_descriptions():
+    """Item 10: no command's description cut with "..." and the quickstart epilog."""
+    r = subprocess.run([sys.executable, "-m", "practicecli", "--help"], capture_output=True,
+                       text=True, env={**os.environ, "COLUMNS": "80"}, check=True)  # fmt: skip
+    commands = r.stdout.split("Commands:")[1].split("First steps")[0]
+    assert "..." not in commands and "…" not in commands
+    assert "practice report --results-dir evidence/paper" in r.stdout
+    assert "practice run fig5.5 --seeds 5 --profile quick" in r.stdout

@@ -20,7 +20,7 @@ from practicecli.cli.common import (
 from practicecli.errors import UsageError
 
 
-@app.command("export")
+@app.command("export", short_help="Copy finished runs, without checkpoints, to another store.")
 @handle
 def export_runs(
     what: Annotated[
@@ -69,7 +69,7 @@ def export_runs(
     _print_copy(report, f"exported to {to}")
 
 
-@app.command("import")
+@app.command("import", short_help="Add the finished runs of other stores to this one.")
 @handle
 def import_runs(
     sources: Annotated[
@@ -102,7 +102,7 @@ def _print_copy(report: Any, what: str) -> None:
         out.print(f"not copied (unfinished): {names}", markup=False, soft_wrap=True)
 
 
-@app.command("verify")
+@app.command("verify", short_help="Check finished runs' files against their sha256 hashes.")
 @handle
 def verify(
     results_dir: ResultsDir = Path("results"),

@@ -234,7 +234,7 @@ def bench_memory(
     _print_bench([measure(seeds)], as_json, "peak resident memory")
 
 
-@bench_app.command("calibrate")
+@bench_app.command("calibrate", short_help="Measure this machine's rates for the estimates.")
 @handle
 def bench_calibrate(
     results_dir: Annotated[

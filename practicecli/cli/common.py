@@ -24,9 +24,19 @@ from practicecli.config import (
 )
 from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
 
+QUICKSTART = """\b
+First steps (docs/quickstart.md):
+  practice list --profile quick                  what there is, and its cost here
+  practice run fig5.5 --seeds 5 --profile quick  the main job (runs go to results/)
+  practice plot fig5.5                           its figure, into figures/
+  practice compare base one-step                 the methods side by side
+  practice report --results-dir evidence/paper   the verdicts, from the banked runs
+"""
+
 app = typer.Typer(
     name="practice",
     help="Reproduce the figures and claims of the 'Practice' DQN thesis (Kancharla, 2019).",
+    epilog=QUICKSTART,
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,

@@ -46,7 +46,7 @@ PROFILE_HELP = (
 )
 
 
-@app.command("readings")
+@app.command("readings", short_help="The named readings of the thesis's open settings.")
 @handle
 def list_readings(
     results_dir: Annotated[
@@ -98,7 +98,7 @@ def list_readings(
         out.print("")
 
 
-@app.command("oracle")
+@app.command("oracle", short_help="The optimal policy's return under a reading's ε and cap.")
 @handle
 def oracle_cmd(
     target: Annotated[
@@ -173,7 +173,7 @@ def _passage_cell(cells: list[str]) -> str:
     return "{} [{}, {}]".format(*cells)
 
 
-@app.command()
+@app.command(short_help="Draw figures and tables from the store (PNG, PDF, .md).")
 @handle
 def plot(
     targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
@@ -412,7 +412,7 @@ def _nothing_found(
     return f"no finished runs of {which}{where} in {results.root} ({names}){held}; {banked}{make}"
 
 
-@app.command()
+@app.command(short_help="Compare methods: time to threshold, final return, IQM.")
 @handle
 def compare(
     methods: Annotated[
@@ -554,7 +554,7 @@ def _print_compare_table(
         out.print(table)
 
 
-@app.command()
+@app.command(short_help="Write mean and 95% band over seeds as parquet.")
 @handle
 def aggregate(
     targets: Annotated[
@@ -579,7 +579,7 @@ def aggregate(
         raise typer.Exit(1)
 
 
-@app.command()
+@app.command(short_help="Judge each claim of the thesis (markdown or a web page).")
 @handle
 def report(
     results_dir: ResultsDir = Path("results"),

@@ -58,7 +58,7 @@ def estimate_seconds(spec: RunSpec) -> float | None:
     return costs.estimate_seconds(spec)
 
 
-@app.command("list")
+@app.command("list", short_help="Every figure and table id, its runs and cost per seed.")
 @handle
 def list_figures(profile: Profile = "paper", fmt: FormatOpt = "table") -> None:
     """Every figure and table id with its runs and an estimated cost per seed."""
@@ -84,7 +84,7 @@ def list_figures(profile: Profile = "paper", fmt: FormatOpt = "table") -> None:
     emit_table(title, ["id", "what", "runs", "est. cost / seed"], body, fmt, records=records)
 
 
-@app.command()
+@app.command(short_help="Print the resolved spec of every run of a target.")
 @handle
 def show(
     target: Annotated[str, typer.Argument(metavar="TARGET", help="A figure id, e.g. fig5.5.")],
@@ -107,7 +107,7 @@ def show(
         out.print("")
 
 
-@app.command()
+@app.command(short_help="Train what targets need; resumes, skips what is done.")
 @handle
 def run(
     targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],

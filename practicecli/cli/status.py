@@ -73,7 +73,7 @@ def _minute(stamp: str | None) -> str:
     return "-" if not stamp else stamp[:16].replace("T", " ")
 
 
-@app.command()
+@app.command(short_help="Every run in the store: done, running, interrupted, failed.")
 @handle
 def status(results_dir: ResultsDir = Path("results"), fmt: FormatOpt = "table") -> None:
     """Every run in the store: done, running (with its lock holder), interrupted, failed."""
