@@ -6,6 +6,7 @@ theme:
   name: material
 nav:
   - Home: index.md
+  - Quickstart: quickstart.md
   - The thesis and our reading: methods.md
   - Readings: readings.md
   - Results: results.md

@@ -390,7 +390,8 @@ def calibrate(
         rows.append({"kind": kind, "env": env, "value": round(value, 6),
                      "source": f"{source}, {threads} torch threads"})  # fmt: skip
         if note is not None:
-            note(f"{kind} {env or ''}: {value:.4g} s")
+            unit = "" if kind == "worker_efficiency" else " s"
+            note(f"{kind} {env or ''}: {value:.4g}{unit}")
 
     def wanted(env: str) -> bool:
         if env in ATARI_ENVS and not atari:
@@ -404,6 +405,10 @@ def calibrate(
         total = steps + (starts if starts is not None else 50)
         row = bench_throughput(env, total, device, "fp32", "auto", 10_000, starts)
         sps = row["sps_after_learning_starts"]
+        if env == "maze8":
+            eff = worker_efficiency(sps)
+            add("worker_efficiency", None, eff, "practice bench calibrate: maze8 in 1-thread "
+                "worker processes side by side, against one run on every core")  # fmt: skip
         games = [e for e in ENVS if e in ATARI_ENVS and wanted(e) and (envs is None or e in envs)]
         games = games if env in ATARI_ENVS else [env]
         for game in games:
@@ -418,3 +423,26 @@ def calibrate(
     add("seconds_per_collect_step", None, collect_rate(), "practice bench calibrate: 400 "
         "random Breakout steps")  # fmt: skip
     return rows
+
+
+def _one_thread_maze8(steps: int) -> float:
+    """In a worker process: maze8 env steps per second with one torch thread."""
+    torch.set_num_threads(1)
+    return float(bench_throughput("maze8", steps, torch.device("cpu"), "fp32", "off")[
+        "sps_after_learning_starts"])  # fmt: skip
+
+
+def worker_efficiency(alone_sps: float, steps: int = 450) -> float:
+    """A maze8 run's speed as one of ``cores`` 1-thread workers side by side, relative to
+    one run alone on every core (``alone_sps``): the factor the plan estimates divide
+    by. Measured with real worker processes, as `practice run --workers` starts them."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
+    if n < 2:
+        return 1.0
+    with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn")) as pool:
+        rates = list(pool.map(_one_thread_maze8, [steps] * n))
+    return float(np.mean(rates)) / alone_sps

@@ -259,7 +259,7 @@ def test_without_a_terminal_progress_is_plain_lines_and_the_plan_comes_first(tmp
               "--results-dir", str(tmp_path / "R"))  # fmt: skip
     assert r.returncode == 0, r.stderr
     lines = r.stderr.splitlines()
-    assert lines[0].startswith("1 runs at profile smoke: 1 to do (0 from a checkpoint), 0 done;")
+    assert lines[0].startswith("1 run at profile smoke: 1 to do (0 from a checkpoint), 0 done;")
     assert "maze8/base seed 0 [1/1] train 6 episodes: 0/6 episodes" in r.stderr
     assert "1/1 runs: maze8/base seed 0 done" in r.stderr
 

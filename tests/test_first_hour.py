@@ -130,12 +130,14 @@ def test_ctrl_c_says_at_once_that_it_checkpoints_and_how_long_it_took(tmp_path):
     size = int(lines[announce].split("checkpointing (")[1].split(" MB")[0].replace(",", ""))
     (ckpt,) = root.glob("runs/*/_checkpoint.pt")
     assert abs(ckpt.stat().st_size / 1e6 - size) <= max(2, 0.05 * size)  # about what it said
+    first = next(ln for ln in lines if ln.startswith("breakout/base seed 0 [1/1] train"))
+    assert first.endswith(" 0/1000000 steps")  # item 10: no "0/s, ETA -" before a rate exists
     done = [ln for ln in lines[announce:] if ln.startswith("interrupted by SIGINT")]
     assert done and " s; rerun the same command to resume" in done[0], stderr[-2000:]
 
 
 def _plan_total(output: str) -> str:
-    (line,) = [ln for ln in output.splitlines() if " runs, estimated " in ln]
+    (line,) = [ln for ln in output.splitlines() if ", estimated " in ln and " one after " in ln]
     return line.split("estimated ")[1].split(" one after")[0]
 
 
@@ -530,3 +532,21 @@ def test_the_top_level_help_gives_the_first_steps_and_uncut_descriptions():
     assert "..." not in commands and "…" not in commands
     assert "practice report --results-dir evidence/paper" in r.stdout
     assert "practice run fig5.5 --seeds 5 --profile quick" in r.stdout
+
+
+def test_plot_all_on_a_fresh_clone_draws_what_needs_no_runs_and_points_at_the_evidence(
+    tmp_path, copy_smoke_runs, monkeypatch
+):
+    """Item 8: `practice plot all` with an empty results/ draws the tables and pictures,
+    names each figure it cannot draw, and ends with where the banked runs are."""
+    copy_smoke_runs(tmp_path / "evidence" / "study", ("base",))
+    monkeypatch.chdir(tmp_path)
+    r = invoke("plot", "all", "--figures-dir", tmp_path / "F")
+    assert r.exit_code == 1
+    lines = r.output.strip().splitlines()
+    assert any(ln.startswith("table5.1") for ln in lines)  # drawn: needs no runs
+    assert lines[-2].startswith("13 of 19 could not be drawn: fig5.5, fig5.6, ")
+    assert lines[-1] == (
+        "results holds no runs, but the banked evidence does: add --results-dir "
+        f"{Path('evidence') / 'study'} (maze8 at smoke)"
+    )

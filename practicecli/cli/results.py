@@ -242,6 +242,7 @@ def plot(
             err.print(
                 f"{len(failed)} of {len(figs)} could not be drawn: {', '.join(failed)}",
                 markup=False,
+                soft_wrap=True,
             )
         if hint and len(figs) > 1:
             err.print(hint, markup=False, soft_wrap=True)

@@ -54,6 +54,10 @@ CONFIRM_OVER_H_DEFAULT = 12.0
 CONFIRM_ENV = "PRACTICE_CONFIRM_OVER_H"
 
 
+def _runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
+
+
 def estimate_seconds(spec: RunSpec) -> float | None:
     return costs.estimate_seconds(spec)
 
@@ -439,7 +443,7 @@ def _plan_line(
     """The first line of `practice run`: how much it is about to do."""
     todo, resume, wall = _plan_wall(plan, results, workers)
     return (
-        f"{len(plan)} runs at profile {profile}: {todo} to do ({resume} from a checkpoint), "
+        f"{_runs(len(plan))} at profile {profile}: {todo} to do ({resume} from a checkpoint), "
         f"{len(plan) - todo} done; estimated {fmt_duration(wall)} with {workers} at once "
         f"{costs.rates_words()} (`--dry-run` shows the plan)"
     )
@@ -475,9 +479,8 @@ def _print_plan(
             fmt_duration(est),
         )
     out.print(table)
-    line = (
-        f"{len(plan)} runs, estimated {fmt_duration(total)} one after another {costs.rates_words()}"
-    )
+    line = f"{_runs(len(plan))}, estimated {fmt_duration(total)} one after another"
+    line += f" {costs.rates_words()}"
     if workers > 1:
         wall = total / (workers * worker_efficiency())
         line += f"; {workers} at once (--workers): about {fmt_duration(wall)}"
