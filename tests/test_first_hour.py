@@ -431,6 +431,9 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
         assert table["seconds_per_env_step"][env_id]["value"] == pytest.approx(
             measured[("seconds_per_env_step", env_id)]
         )
+    # two 1-thread workers side by side against one run on both cores: a speed ratio
+    assert 0 < measured[("worker_efficiency", "-")] < 2
+    assert table["worker_efficiency"]["value"] == measured[("worker_efficiency", "-")]
 
 
 def test_piped_progress_lines_say_no_rate_before_one_is_measured_and_end_with_the_time():
