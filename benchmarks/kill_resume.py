@@ -119,8 +119,8 @@ def main() -> None:
                 **same,
             }
         )
-    from practicecli.bench import machine
-    from practicecli.provenance import git_commit
+    from practicecli.bench.speed import machine
+    from practicecli.results.provenance import git_commit
 
     result = {
         "target": args.target,

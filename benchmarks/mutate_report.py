@@ -1,4 +1,4 @@
-"""Flip each comparison operator of practicecli/report.py in turn and run its tests.
+"""Flip each comparison operator of practicecli/thesis/report.py in turn and run its tests.
 
     python benchmarks/mutate_report.py [--tests tests/test_report.py]
 

@@ -30,9 +30,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-from practicecli import analysis, markdown, oracle, readings, report, store
-from practicecli.profiles import resolve
-from practicecli.readings import DEFAULT_READING
+from practicecli.results import markdown, store
+from practicecli.specs import readings
+from practicecli.specs.profiles import resolve
+from practicecli.specs.readings import DEFAULT_READING
+from practicecli.thesis import analysis, oracle, report
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = ROOT / "docs" / "results.md"

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from practicecli import markdown
+from practicecli.results import markdown
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "out"

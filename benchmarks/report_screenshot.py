@@ -12,7 +12,8 @@ import json
 import sys
 from pathlib import Path
 
-from practicecli import browser, files
+from practicecli.look import browser
+from practicecli.results import files
 
 
 def main(page: str, png: str, width: int = 1280, height: int = 900) -> None:

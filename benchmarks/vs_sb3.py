@@ -148,7 +148,7 @@ def main() -> None:
         for k, v in runs.items()
         if k != "sb3"
     }
-    from practicecli.bench import machine
+    from practicecli.bench.speed import machine
 
     result = {
         "bench": "vs_sb3",

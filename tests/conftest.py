@@ -27,7 +27,7 @@ def results_dir(tmp_path):
 @pytest.fixture
 def results(tmp_path):
     """An empty, writable store at ``tmp_path / "r"`` (for hand-made runs)."""
-    from practicecli.store import Store
+    from practicecli.results.store import Store
 
     s = Store(tmp_path / "r")
     s.ensure_writable()
@@ -51,9 +51,9 @@ def smoke_store(tmp_path_factory):
     one-step (fig5.5's methods: the CLI's compare, plot and report tests read them) and
     seed 0 of iterative and shared. Tests that only read finished runs share it; a test
     that writes into a store copies runs out of it first (``copy_smoke_runs``)."""
-    from practicecli.profiles import resolve
-    from practicecli.runner import run_one
-    from practicecli.store import Store
+    from practicecli.results.store import Store
+    from practicecli.run.runner import run_one
+    from practicecli.specs.profiles import resolve
 
     store = Store(tmp_path_factory.mktemp("smoke-store"))
     store.ensure_writable()
@@ -70,7 +70,7 @@ def copy_smoke_runs(smoke_store):
     and seeds, copied as they are into a store at ``root`` of a test's own."""
     import shutil
 
-    from practicecli.store import Store
+    from practicecli.results.store import Store
 
     def copy(root, methods, seeds=(0,)):
         dest = Store(root)
@@ -89,7 +89,7 @@ def round_rates(tmp_path, monkeypatch):
     """The packaged rates with round maze8 figures (``PRACTICE_RATES``): 1 s per RL
     step, 0.5 s per practice step, 0.01 s per random transition, 20 steps per 500-move
     episode under the default reading."""
-    from practicecli import costs
+    from practicecli.run import costs
 
     table = costs.rates()
     table["seconds_per_env_step"]["maze8"] = {"value": 1.0}

@@ -1,4 +1,4 @@
-"""From stored rows to per-seed numbers (practicecli/analysis.py), on hand-made runs
+"""From stored rows to per-seed numbers (practicecli/thesis/analysis.py), on hand-made runs
 whose answers are worked out by hand."""
 
 from __future__ import annotations
@@ -6,8 +6,9 @@ from __future__ import annotations
 import numpy as np
 from test_report import write_run
 
-from practicecli import analysis, store
-from practicecli.profiles import resolve
+from practicecli.results import store
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import analysis
 
 
 def test_per_seed_scores_of_a_hand_made_maze_run(tmp_path):

@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import experiments
-from practicecli.engine import Engine
 from practicecli.envs.atari import make_atari
-from practicecli.methods import Collect, Practice, Train, Transfer, build_schedule
-from practicecli.profiles import resolve
+from practicecli.run.engine import Engine
+from practicecli.specs.methods import Collect, Practice, Train, Transfer, build_schedule
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import experiments
 
 
 @pytest.mark.parametrize(("game", "actions"), [("pong", 6), ("breakout", 4), ("freeway", 3)])

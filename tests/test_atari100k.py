@@ -1,4 +1,4 @@
-"""The project's 100k question (practicecli/atari100k.py): human-normalised scores, the
+"""The project's 100k question (practicecli/thesis/atari100k.py): human-normalised scores, the
 stratified IQM, the declared rule on three hand-made cases (yes, no, inconclusive) plus
 the seed caveat, the sensitivity rule, and the final evaluation of a real Atari run."""
 
@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from practicecli import analysis, atari100k, stats
-from practicecli.atari100k import hns, question_verdict, sensitivity_verdict
-from practicecli.engine import Engine
-from practicecli.methods import build_schedule
-from practicecli.profiles import resolve
-from practicecli.store import Store
+from practicecli.results import stats
+from practicecli.results.store import Store
+from practicecli.run.engine import Engine
+from practicecli.specs.methods import build_schedule
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import analysis, atari100k
+from practicecli.thesis.atari100k import hns, question_verdict, sensitivity_verdict
 
 
 def test_human_normalised_scores_by_hand():
@@ -119,8 +120,8 @@ def test_final_evaluation_of_a_real_atari_run(tmp_path):
 def _write(results, game, arm, seed, evals):
     """One finished quick run of (game, arm): 10 training games of 10,000 steps and a
     final evaluation with these scores (rows as the engine writes them)."""
-    from practicecli import store
-    from practicecli.config import to_dict
+    from practicecli.results import store
+    from practicecli.specs.config import to_dict
 
     spec = resolve(game, arm, "quick")
     run = results.run_dir(spec, seed)
@@ -145,7 +146,7 @@ def _write(results, game, arm, seed, evals):
 
 
 def test_report_section_judges_the_question_on_a_hand_made_store(tmp_path):
-    from practicecli import report
+    from practicecli.thesis import report
 
     results = Store(tmp_path / "r")
     results.ensure_writable()

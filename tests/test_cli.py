@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from practicecli.cli import app
-from practicecli.config import RunSpec
+from practicecli.specs.config import RunSpec
 
 runner = CliRunner()
 
@@ -265,8 +265,8 @@ def test_without_a_terminal_progress_is_plain_lines_and_the_plan_comes_first(tmp
 
 
 def test_dry_run_estimates_what_is_left_of_a_run_that_resumes(tmp_path, round_rates):
-    from practicecli import store
-    from practicecli.profiles import resolve
+    from practicecli.results import store
+    from practicecli.specs.profiles import resolve
 
     # one-step maze8 paper at round_rates: 100 + 5,000 + 0 + 6,000 s
     spec = resolve("maze8", "one-step", "paper")

@@ -2,10 +2,10 @@ from __future__ import annotations
 
 import pytest
 
-from practicecli.config import config_hash, flatten, from_dict, to_dict
 from practicecli.errors import UsageError
-from practicecli.overrides import apply_overrides
-from practicecli.profiles import resolve
+from practicecli.specs.config import config_hash, flatten, from_dict, to_dict
+from practicecli.specs.overrides import apply_overrides
+from practicecli.specs.profiles import resolve
 
 
 def test_paper_profile_is_the_thesis():
@@ -83,7 +83,7 @@ def test_spec_roundtrips_through_its_manifest_dict():
 
 
 def test_figures_share_runs():
-    from practicecli.experiments import get_figure
+    from practicecli.thesis.experiments import get_figure
 
     a = {s.config_hash for s in get_figure("fig5.5").specs("quick")}
     b = {s.config_hash for s in get_figure("fig5.10").specs("quick")}
@@ -91,7 +91,7 @@ def test_figures_share_runs():
 
 
 def test_the_decision_rule_picks_the_feasible_reading_where_base_learns_most():
-    from practicecli.readings import choose_default
+    from practicecli.specs.readings import choose_default
 
     feasible = {"literal": False, "eps-per-step": True, "careful": True}
     # More base seeds learn under careful: it wins although it is further from the text.

@@ -7,10 +7,10 @@ import json
 
 import pytest
 
-from practicecli import costs
-from practicecli.config import ENVS, METHODS, PROFILES
-from practicecli.methods import Collect, Practice, Train, build_schedule
-from practicecli.profiles import resolve
+from practicecli.run import costs
+from practicecli.specs.config import ENVS, METHODS, PROFILES
+from practicecli.specs.methods import Collect, Practice, Train, build_schedule
+from practicecli.specs.profiles import resolve
 
 
 def test_step_counts_by_hand():

@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import checkpoints, faults
-from practicecli.engine import Engine, NullReporter
-from practicecli.methods import Collect, Practice, Train
-from practicecli.profiles import resolve
-from practicecli.runner import run_one
-from practicecli.store import Store
+from practicecli.results.store import Store
+from practicecli.run import checkpoints, faults
+from practicecli.run.engine import Engine, NullReporter
+from practicecli.run.runner import run_one
+from practicecli.specs.methods import Collect, Practice, Train
+from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
 METHODS = ["base", "one-step", "iterative", "shared"]

@@ -53,30 +53,30 @@ def one_worker(tmp_path_factory):
 
 
 def test_auto_workers_one_per_core_for_maze_plans_and_never_more_than_the_runs(monkeypatch):
-    from practicecli import executors
-    from practicecli.profiles import resolve
+    from practicecli.run import workers
+    from practicecli.specs.profiles import resolve
 
     maze = resolve("maze8", "base", "smoke")
     atari = resolve("breakout", "base", "smoke")
-    monkeypatch.setattr(executors, "cores", lambda: 8)
-    monkeypatch.setattr(executors, "available_memory", lambda: 1 << 40)  # memory no limit
-    assert executors.auto_workers("cpu", [maze] * 5) == 5
-    assert executors.auto_workers("cpu", [maze] * 20) == 8
-    assert executors.auto_workers("cpu", [maze] * 19 + [atari]) == 2  # one per 4 cores
-    assert executors.auto_workers("cpu", [maze]) == 1  # a lone run: in this process
-    monkeypatch.setattr(executors, "cores", lambda: 2)
-    assert executors.auto_workers("cpu", [maze] * 10) == 2
-    assert executors.auto_workers("cpu", [atari] * 10) == 1
-    opts = executors.Options(workers=2)
-    assert executors.threads_per_run(opts) == 1
+    monkeypatch.setattr(workers, "cores", lambda: 8)
+    monkeypatch.setattr(workers, "available_memory", lambda: 1 << 40)  # memory no limit
+    assert workers.auto_workers("cpu", [maze] * 5) == 5
+    assert workers.auto_workers("cpu", [maze] * 20) == 8
+    assert workers.auto_workers("cpu", [maze] * 19 + [atari]) == 2  # one per 4 cores
+    assert workers.auto_workers("cpu", [maze]) == 1  # a lone run: in this process
+    monkeypatch.setattr(workers, "cores", lambda: 2)
+    assert workers.auto_workers("cpu", [maze] * 10) == 2
+    assert workers.auto_workers("cpu", [atari] * 10) == 1
+    opts = workers.Options(workers=2)
+    assert workers.threads_per_run(opts) == 1
     # memory: maze8 one-step needs 2 * 19,200 * 11,000 + 20 * 39,321,600 + 1.5 GiB
     one_step = resolve("maze8", "one-step", "paper")
-    assert executors.maze_run_bytes(one_step) == 422_400_000 + 786_432_000 + 1_610_612_736
-    monkeypatch.setattr(executors, "cores", lambda: 8)
-    monkeypatch.setattr(executors, "available_memory", lambda: 8 << 30)  # 8 GiB: 3 fit
-    assert executors.auto_workers("cpu", [one_step] * 5) == 3
-    monkeypatch.setattr(executors, "available_memory", lambda: 1 << 30)  # never below 1
-    assert executors.auto_workers("cpu", [one_step] * 5) == 1
+    assert workers.maze_run_bytes(one_step) == 422_400_000 + 786_432_000 + 1_610_612_736
+    monkeypatch.setattr(workers, "cores", lambda: 8)
+    monkeypatch.setattr(workers, "available_memory", lambda: 8 << 30)  # 8 GiB: 3 fit
+    assert workers.auto_workers("cpu", [one_step] * 5) == 3
+    monkeypatch.setattr(workers, "available_memory", lambda: 1 << 30)  # never below 1
+    assert workers.auto_workers("cpu", [one_step] * 5) == 1
 
 
 def test_the_default_runs_maze_seeds_side_by_side_with_one_thread_each(one_worker, tmp_path):
@@ -98,7 +98,7 @@ def _signal_the_driver_mid_run(args: list[object], runs: Path, sig: str) -> None
     are training, and check every worker exits with its run checkpointed."""
     import signal
 
-    from practicecli.store import RunLock
+    from practicecli.results.store import RunLock
 
     cmd = [sys.executable, "-m", "practicecli", "run", *map(str, args)]
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

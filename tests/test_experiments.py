@@ -1,11 +1,12 @@
-"""Figures as data (practicecli/experiments.py): ids, targets, the runs a plan needs."""
+"""Figures as data (practicecli/thesis/experiments.py): ids, targets, the runs a plan needs."""
 
 from __future__ import annotations
 
 import pytest
 
-from practicecli import experiments, readings
 from practicecli.errors import UsageError
+from practicecli.specs import readings
+from practicecli.thesis import experiments
 
 
 def test_targets_expand_in_order_without_repeats_and_all_means_every_figure():

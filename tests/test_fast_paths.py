@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 import torch
 
-from practicecli.bench_update import _BareUpdate
-from practicecli.engine import Engine, NullReporter
+from practicecli.agent.networks import set_frozen
+from practicecli.agent.replay import Batch
+from practicecli.bench.update import _BareUpdate
 from practicecli.errors import RunFailure
-from practicecli.networks import set_frozen
-from practicecli.profiles import resolve
-from practicecli.replay import Batch
+from practicecli.run.engine import Engine, NullReporter
+from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
 NOWHERE = Path("/nonexistent-unused")  # the engines below never write

@@ -11,11 +11,12 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import faults, files, store
 from practicecli.cli import status
-from practicecli.profiles import resolve
-from practicecli.runner import run_one
-from practicecli.store import CHECKPOINT, CHECKPOINT_PREV, Store
+from practicecli.results import files, store
+from practicecli.results.store import CHECKPOINT, CHECKPOINT_PREV, Store
+from practicecli.run import faults
+from practicecli.run.runner import run_one
+from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
 SMOKE = ["--profile", "smoke", "--device", "cpu"]

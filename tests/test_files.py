@@ -1,4 +1,4 @@
-"""Atomic writes and checked reads (practicecli/files.py)."""
+"""Atomic writes and checked reads (practicecli/results/files.py)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pandas as pd
 import pyarrow as pa
 import pytest
 
-from practicecli import files
 from practicecli.errors import RunFailure
+from practicecli.results import files
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path):

@@ -145,8 +145,9 @@ def test_bf16_where_it_is_emulated_warns_and_the_estimate_counts_it(monkeypatch)
     """Item 4: a CPU without AVX-512 BF16 or AMX (an AMD EPYC with AVX2 only, say; the
     flags are the one thing a test cannot change, so cpu_info is patched) gets one
     warning line naming the missing instructions, and an estimate 9.1x fp32's."""
-    from practicecli import costs, provenance
-    from practicecli.profiles import resolve
+    from practicecli.results import provenance
+    from practicecli.run import costs
+    from practicecli.specs.profiles import resolve
 
     args = ["run", "fig5.5", "--method", "base", "--profile", "quick", "--dry-run"]
     real = provenance.cpu_info()
@@ -222,7 +223,7 @@ def test_the_estimators_of_a_curve_by_hand():
     seeds 0 0 0 1 2 9 9 9: mean 30/8, median (1+2)/2, IQM the middle four (0+1+2+9)/4)."""
     import numpy as np
 
-    from practicecli import stats
+    from practicecli.results import stats
 
     m = np.array([[0, 0, 0, 1, 2, 9, 9, 9]], dtype=float).T
     got = {e: float(stats.curve_band(m, estimator=e)[0][0]) for e in ("mean", "median", "iqm")}
@@ -235,7 +236,7 @@ def test_seed_lines_are_drawn_faintly_under_each_method():
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from practicecli import plots
+    from practicecli.look import plots
 
     x = np.arange(3.0)
     seeds = np.array([[0.0, 1, 2], [2, 2, 2]])
@@ -259,7 +260,7 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
 
     from PIL import Image
 
-    from practicecli import provenance
+    from practicecli.results import provenance
 
     for name in ("A", "B"):
         copy_smoke_runs(tmp_path / name, ("base", "one-step"), (0, 1))
@@ -308,9 +309,9 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
 
 
 def _manifest(tmp_path, method="one-step", env="maze8", profile="smoke", **counters):
-    from practicecli import store
-    from practicecli.config import to_dict
-    from practicecli.profiles import resolve
+    from practicecli.results import store
+    from practicecli.specs.config import to_dict
+    from practicecli.specs.profiles import resolve
 
     spec = resolve(env, method, profile)
     return store.Manifest(
@@ -323,8 +324,8 @@ def _manifest(tmp_path, method="one-step", env="maze8", profile="smoke", **count
 def test_a_finished_run_records_its_own_rates_by_hand(tmp_path):
     """Item 3: seconds per unit from the run's own phase clocks. maze8 one-step smoke:
     200 collected transitions, 40 practice updates (docs/methods.md's smoke budgets)."""
-    from practicecli import costs
-    from practicecli.records import measured_rates
+    from practicecli.run import costs
+    from practicecli.run.records import measured_rates
 
     m, spec = _manifest(tmp_path, env_step=400,
                         phase_wall_s={"train": 20.0, "practice": 8.0, "collect": 0.5})  # fmt: skip
@@ -345,7 +346,7 @@ def test_a_finished_run_records_its_own_rates_by_hand(tmp_path):
 
 
 def test_the_rates_cache_is_per_machine_and_laid_over_the_packaged_rates(tmp_path, monkeypatch):
-    from practicecli import costs
+    from practicecli.run import costs
 
     monkeypatch.setenv(costs.CACHE_ENV, str(tmp_path / "cache.json"))
     monkeypatch.delenv(costs.RATES_ENV, raising=False)
@@ -374,7 +375,8 @@ def test_store_rates_take_runs_of_this_cpu_and_bring_workers_to_alone(tmp_path, 
     times the worker efficiency is the rate alone. Runs of another CPU do not count."""
     import os
 
-    from practicecli import costs, store
+    from practicecli.results import store
+    from practicecli.run import costs
 
     results = store.Store(tmp_path / "r")
     results.ensure_writable()
@@ -397,7 +399,7 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
     """Item 3 through the CLI: `practice bench calibrate --env maze8` writes this
     machine's section of the cache; the dry run then names this machine's rates, and a
     finished run in the store counts."""
-    from practicecli.profiles import resolve
+    from practicecli.specs.profiles import resolve
 
     SMOKE_CAP = resolve("maze8", "base", "smoke").env.max_episode_steps
     env = {"PRACTICE_RATES_CACHE": str(tmp_path / "cache.json"), "PRACTICE_RATES": ""}
@@ -420,7 +422,7 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
     assert all(x["value"] > 0 for x in body["rates"])
     after = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", env=env)
     assert "at this machine's own rates (" in after.output
-    from practicecli import costs
+    from practicecli.run import costs
 
     measured = {(x["kind"], x["env"]): x["value"] for x in body["rates"]}
     with pytest.MonkeyPatch.context() as mp:
@@ -443,7 +445,7 @@ def test_piped_progress_lines_say_no_rate_before_one_is_measured_and_end_with_th
 
     from rich.console import Console
 
-    from practicecli.progress import PlainReporter
+    from practicecli.run.progress import PlainReporter
 
     buf = io.StringIO()
     r = PlainReporter(Console(file=buf, width=200), "maze8/base seed 0", interval_s=3600)
@@ -464,7 +466,7 @@ def test_a_bars_label_follows_every_episode():
     from rich.console import Console
     from rich.progress import Progress
 
-    from practicecli.progress import QueueReporter, RichReporter
+    from practicecli.run.progress import QueueReporter, RichReporter
 
     bars = Progress(console=Console(file=io.StringIO()))
     overall = bars.add_task("runs", total=1)
@@ -513,7 +515,7 @@ def test_a_tables_title_fits_its_width():
     """Item 10: table5.1's title ran past both edges; it wraps inside the table now."""
     import matplotlib.pyplot as plt
 
-    from practicecli import plots
+    from practicecli.look import plots
 
     title = "Table 5.1: Hyperparameters for Visual Maze (profile paper, reading eps-per-step)"
     fig, ax = plt.subplots(figsize=(7, 4))

@@ -11,7 +11,9 @@ import pytest
 from matplotlib import image as mpimg
 from test_report import maze
 
-from practicecli import browser, files, html_report, report, store
+from practicecli.look import browser, html_report
+from practicecli.results import files, store
+from practicecli.thesis import report
 
 
 @pytest.fixture
@@ -60,7 +62,7 @@ def test_the_inventory_names_every_cpu_a_groups_runs_ran_on():
 
 
 def test_the_why_column_unwraps_one_group_of_caveats_and_keeps_the_lean():
-    from practicecli.claims import CLAIMS, ClaimResult, Outcome
+    from practicecli.thesis.claims import CLAIMS, ClaimResult, Outcome
 
     def why(verdict):
         return html_report._reason(ClaimResult(CLAIMS[6], "", "", Outcome([], verdict)))

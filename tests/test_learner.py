@@ -1,4 +1,4 @@
-"""The agent of a run (practicecli/learner.py): the steps that change its networks and
+"""The agent of a run (practicecli/agent/learner.py): the steps that change its networks and
 what its state carries, on the real maze environment and networks."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from practicecli.agent.learner import Learner
+from practicecli.agent.networks import layer_parameters
 from practicecli.envs import registry
-from practicecli.learner import Learner
-from practicecli.networks import layer_parameters
-from practicecli.profiles import resolve
+from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
 CONV = ("conv1", "conv2", "conv3")

@@ -1,8 +1,8 @@
-"""The one markdown-table builder (practicecli/markdown.py)."""
+"""The one markdown-table builder (practicecli/results/markdown.py)."""
 
 from __future__ import annotations
 
-from practicecli import markdown
+from practicecli.results import markdown
 
 
 def test_a_table_by_hand():

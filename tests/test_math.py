@@ -7,9 +7,9 @@ import math
 import pytest
 import torch
 
-from practicecli import losses
-from practicecli.config import EpsilonConfig
-from practicecli.schedules import epsilon
+from practicecli.agent import losses
+from practicecli.agent.schedules import epsilon
+from practicecli.specs.config import EpsilonConfig
 
 
 def test_td_target_by_hand():

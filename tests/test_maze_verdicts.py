@@ -10,7 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from practicecli import attribution, html_report, readings, report, stats
+from practicecli.look import html_report
+from practicecli.results import stats
+from practicecli.specs import readings
+from practicecli.thesis import attribution, report
 from tests.test_report import maze, write_run
 
 

@@ -1,8 +1,8 @@
 from __future__ import annotations
 
-from practicecli.config import CONV, DENSE
-from practicecli.methods import Collect, Freeze, Practice, Train, Transfer, build_schedule
-from practicecli.profiles import resolve
+from practicecli.specs.config import CONV, DENSE
+from practicecli.specs.methods import Collect, Freeze, Practice, Train, Transfer, build_schedule
+from practicecli.specs.profiles import resolve
 
 
 def _train_total(phases):

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import torch
 
-from practicecli.networks import (
+from practicecli.agent.networks import (
     PracticeNetwork,
     QNetwork,
     conv_output_hw,

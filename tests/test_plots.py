@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import torch
 
-from practicecli import plots
-from practicecli.networks import Torso
-from practicecli.similarity import filter_correlation, linear_cka
+from practicecli.agent.networks import Torso
+from practicecli.look import plots
+from practicecli.thesis.similarity import filter_correlation, linear_cka
 
 
 def test_plot_curves_draws_one_line_and_band_per_method_and_a_dotted_threshold():
@@ -92,7 +92,7 @@ def test_filter_correlation_subtracts_each_filters_mean_map_and_excludes_dead_fi
 
 
 def test_pooling_counts_dead_filters_and_shares_per_seed():
-    from practicecli.similarity import Pooled, SeedSimilarity
+    from practicecli.thesis.similarity import Pooled, SeedSimilarity
 
     def seed(i, corr):
         return SeedSimilarity(i, np.array(corr), {}, {}, np.zeros((3, 1, 1)), np.zeros((3, 1, 1)))
@@ -107,14 +107,14 @@ def test_pooling_counts_dead_filters_and_shares_per_seed():
 
 def test_a_figure_saved_twice_is_byte_identical(tmp_path):
     """PDFs carry no creation date, so redrawing the same runs changes no banked file."""
-    from practicecli import figures
+    from practicecli.look import origin
 
     paths = []
-    origin = figures.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
+    origin = origin.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
     for where in ("a", "b"):
         fig, ax = plt.subplots()
         ax.plot([0, 1, 2], [1, 0, 1])
-        paths.append(figures.save(fig, tmp_path / where, "fig", origin))
+        paths.append(origin.save(fig, tmp_path / where, "fig", origin))
     for first, second in zip(*paths, strict=True):
         assert first.suffix == second.suffix and first.read_bytes() == second.read_bytes()
     assert b"CreationDate" not in paths[0][1].read_bytes()

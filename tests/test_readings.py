@@ -12,17 +12,19 @@ import pandas as pd
 import pytest
 import torch
 
-from practicecli import bank, oracle, readings
-from practicecli.config import EpsilonConfig, config_hash, flatten, format_value
-from practicecli.engine import Engine
+from practicecli.agent.networks import layer_parameters
+from practicecli.agent.schedules import epsilon, epsilon_array
 from practicecli.errors import RunFailure, UsageError
-from practicecli.methods import Freeze, Train, build_schedule
-from practicecli.networks import layer_parameters
-from practicecli.oracle import first_threshold_episode, oracle_for
-from practicecli.profiles import resolve
-from practicecli.runner import run_one
-from practicecli.schedules import epsilon, epsilon_array
-from practicecli.store import Store
+from practicecli.results import bank
+from practicecli.results.store import Store
+from practicecli.run.engine import Engine
+from practicecli.run.runner import run_one
+from practicecli.specs import readings
+from practicecli.specs.config import EpsilonConfig, config_hash, flatten, format_value
+from practicecli.specs.methods import Freeze, Train, build_schedule
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import oracle
+from practicecli.thesis.oracle import first_threshold_episode, oracle_for
 
 CPU = torch.device("cpu")
 
@@ -446,8 +448,8 @@ def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli
     df.to_parquet(run / "episodes.parquet", index=False)
     # as another machine's run would be: its manifest's file hashes are its own (a file
     # changed behind its manifest's back is refused as changed: tests/test_security.py)
-    from practicecli import integrity
-    from practicecli.store import RunDir
+    from practicecli.results import integrity
+    from practicecli.results.store import RunDir
 
     other = RunDir(run)
     manifest = other.manifest()
@@ -466,7 +468,7 @@ def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli
 
 
 def test_the_seed_count_that_a_difference_in_learning_seeds_needs():
-    from practicecli.evidence import detectable_difference
+    from practicecli.thesis.evidence import detectable_difference
 
     # 8 seeds each: 5 vs 0 (p 0.026), 6 vs 1, 7 vs 2 (0.041), 8 vs 3 (0.026) are all
     # significant; 4 vs 0 and 8 vs 4 (p 0.077) are not
@@ -475,7 +477,7 @@ def test_the_seed_count_that_a_difference_in_learning_seeds_needs():
 
 
 def test_the_study_decides_only_with_enough_seeds_and_by_the_declared_rule():
-    from practicecli.evidence import decide
+    from practicecli.thesis.evidence import decide
 
     feasible = {"literal": False, "eps-per-step": True, "careful": True}
     chosen, why = decide(feasible, {"eps-per-step": 3, "careful": 3}, {"eps-per-step": 8,

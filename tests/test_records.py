@@ -1,4 +1,4 @@
-"""What a run records (practicecli/records.py): loss rows averaged over the logging
+"""What a run records (practicecli/run/records.py): loss rows averaged over the logging
 interval, training returns without the greedy evaluations, and their state."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from practicecli.errors import RunFailure
-from practicecli.profiles import resolve
-from practicecli.records import Counters, RunRecords
+from practicecli.run.records import Counters, RunRecords
+from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from practicecli.replay import ATARI_HEADROOM, ReplayMemory
+from practicecli.agent.replay import ATARI_HEADROOM, ReplayMemory
 
 
 def frame(i):

@@ -9,10 +9,13 @@ import shutil
 import numpy as np
 import pytest
 
-from practicecli import aggregate, experiments, figures, report, store
-from practicecli.config import to_dict
-from practicecli.profiles import resolve
-from practicecli.report import _caveated, claim7_verdict, difference_ci, judge
+from practicecli.look import figures
+from practicecli.results import store
+from practicecli.results.stats import difference_ci
+from practicecli.specs.config import to_dict
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import aggregate, claims, experiments, judging, report
+from practicecli.thesis.judging import caveated, claim7_verdict, judge
 
 SEEDS = range(5)
 
@@ -139,7 +142,7 @@ def test_atari_windows_are_fractions_of_the_budget_not_of_how_far_a_run_got(resu
         write_run(results, "breakout", "base", seed, ret, np.full(100, 10_000))
     spec = resolve("breakout", "base", "paper", None, "careful")
     runs = report.analysis.load_method_runs(results, spec)
-    assert report.per_seed(runs, "early").tolist() == [4.0] * 5
+    assert judging.per_seed(runs, "early").tolist() == [4.0] * 5
 
 
 def test_the_statistic_is_the_median_for_times_and_the_mean_otherwise(results):
@@ -149,43 +152,43 @@ def test_the_statistic_is_the_median_for_times_and_the_mean_otherwise(results):
     r = report.readings.get("careful")
     runs = {m: report.analysis.load_method_runs(results, resolve("maze8", m, "paper", None, r))
             for m in ("one-step", "base")}  # fmt: skip
-    time = report.judge_comparison(
-        report.Comparison("maze8", "time", "one-step", "less", "base"), runs["one-step"],
+    time = judging.judge_comparison(
+        claims.Comparison("maze8", "time", "one-step", "less", "base"), runs["one-step"],
         runs["base"],
     )  # fmt: skip
     # switch at episode k (-100 before, +10 after): one -100 outweighs nine +10s, so the
     # 10-episode mean first reaches 0 when the window holds ten +10s, at episode k + 10
     # (1-based); the median seed switches at 12 (not the mean, 29.2) and at 102
     assert (time.a, time.b) == (12 + 10, 102 + 10)
-    final = report.judge_comparison(
-        report.Comparison("maze8", "final", "one-step", "equal", "base"), runs["one-step"],
+    final = judging.judge_comparison(
+        claims.Comparison("maze8", "final", "one-step", "equal", "base"), runs["one-step"],
         runs["base"],
     )  # fmt: skip
     assert final.a == final.b == 10.0  # every seed ends on +10: the mean, 10
 
 
 def test_a_comparison_is_described_with_its_statistic_interval_and_margin():
-    less = report.Judged(
-        report.Comparison("maze8", "time", "one-step", "less", "base"),
+    less = judging.Judged(
+        claims.Comparison("maze8", "time", "one-step", "less", "base"),
         18.0, 108.0, -95.0, -85.5, 0.0, "supported",
     )  # fmt: skip
-    assert report.describe(less) == (
+    assert judging.describe(less) == (
         "- maze8 time: one-step median 18.0, base 108; difference one-step - base 95% CI "
         "[-95.0, -85.5] → less (one-step vs base): **supported**"
     )
-    never = report.Judged(
-        report.Comparison("freeway", "final", "iterative", "equal", "one-step"),
+    never = judging.Judged(
+        claims.Comparison("freeway", "final", "iterative", "equal", "one-step"),
         3.0, 2.5, -report.stats.CENSORED, 1.0, 0.4, "inconclusive",
     )  # fmt: skip
-    assert report.describe(never) == (
+    assert judging.describe(never) == (
         "- freeway final: iterative mean 3.0, one-step 2.5; difference iterative - one-step "
         "95% CI [-never, 1.0], margin ±0.4 → equal (iterative vs one-step): **inconclusive**"
     )
-    both_never = report.Judged(
-        report.Comparison("maze16", "time", "iterative", "less", "base"),
+    both_never = judging.Judged(
+        claims.Comparison("maze16", "time", "iterative", "less", "base"),
         report.stats.CENSORED, report.stats.CENSORED, 0.0, 0.0, 0.0, "inconclusive",
     )  # fmt: skip
-    assert report.describe(both_never) == (
+    assert judging.describe(both_never) == (
         "- maze16 time: iterative median not reached, base not reached; difference "
         "iterative - base: none to measure, both medians are 'never' in every resample "
         "→ less (iterative vs base): **inconclusive**"
@@ -193,10 +196,10 @@ def test_a_comparison_is_described_with_its_statistic_interval_and_margin():
 
 
 def test_combine():
-    assert report.combine(["supported", "supported"]) == "supported"
-    assert report.combine(["supported", "inconclusive"]) == "inconclusive"
-    assert report.combine(["inconclusive", "not supported"]) == "not supported"
-    assert report.combine([]) == "inconclusive"
+    assert judging.combine(["supported", "supported"]) == "supported"
+    assert judging.combine(["supported", "inconclusive"]) == "inconclusive"
+    assert judging.combine(["inconclusive", "not supported"]) == "not supported"
+    assert judging.combine([]) == "inconclusive"
 
 
 # -- every claim: supported, not supported, inconclusive -----------------------------------
@@ -390,54 +393,54 @@ PAPER, QUICK = {"maze8": "paper"}, {"maze8": "quick"}
 
 
 def test_a_paper_verdict_on_five_seeds_stands():
-    assert _caveated("supported", {5}, PAPER) == "supported"
-    assert _caveated("inconclusive (intervals overlap)", {5, 6}, PAPER) == (
+    assert caveated("supported", {5}, PAPER) == "supported"
+    assert caveated("inconclusive (intervals overlap)", {5, 6}, PAPER) == (
         "inconclusive (intervals overlap)"
     )
 
 
 def test_few_seeds_or_a_shrunk_profile_make_it_inconclusive_and_say_which_way_it_leans():
-    assert _caveated("supported", {2, 5}, PAPER) == (
+    assert caveated("supported", {2, 5}, PAPER) == (
         "inconclusive (only 2 seeds); the numbers lean: supported"
     )
-    assert _caveated("not supported", {5}, QUICK) == (
+    assert caveated("not supported", {5}, QUICK) == (
         "inconclusive (shrunk profile `quick`); the numbers lean: not supported"
     )
 
 
 def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
-    assert _caveated("inconclusive", {5}, QUICK) == "inconclusive (shrunk profile `quick`)"
-    assert _caveated("inconclusive", {5}, PAPER) == "inconclusive"
-    assert _caveated("inconclusive (intervals overlap)", {3}, QUICK) == (
+    assert caveated("inconclusive", {5}, QUICK) == "inconclusive (shrunk profile `quick`)"
+    assert caveated("inconclusive", {5}, PAPER) == "inconclusive"
+    assert caveated("inconclusive (intervals overlap)", {3}, QUICK) == (
         "inconclusive (only 3 seeds, shrunk profile `quick`, intervals overlap)"
     )
     both = "supported (8x8: comparable); inconclusive (16x16: intervals overlap)"
-    assert _caveated(both, {5}, QUICK) == (
+    assert caveated(both, {5}, QUICK) == (
         f"inconclusive (shrunk profile `quick`); the numbers lean: {both}"
     )
 
 
 def test_panels_at_different_profiles_name_each_shrunk_one_with_its_environment():
     mixed = {"maze8": "paper", "maze16": "quick"}
-    assert _caveated("supported", {5}, mixed) == (
+    assert caveated("supported", {5}, mixed) == (
         "inconclusive (shrunk profile `quick` for maze16); the numbers lean: supported"
     )
     two = {"maze8": "smoke", "maze16": "quick"}
-    assert _caveated("inconclusive (intervals overlap)", {5}, two) == (
+    assert caveated("inconclusive (intervals overlap)", {5}, two) == (
         "inconclusive (shrunk profile `smoke` for maze8, shrunk profile `quick` for maze16, "
         "intervals overlap)"
     )
-    assert _caveated("supported", {5}, {"maze8": "paper", "maze16": "paper"}) == "supported"
+    assert caveated("supported", {5}, {"maze8": "paper", "maze16": "paper"}) == "supported"
 
 
 def test_caveats_of_the_claim_itself_come_first():
     partial = ["one of the two figures only"]
-    got = _caveated("maze8: not supported (3% ...)", set(), QUICK, partial)
+    got = caveated("maze8: not supported (3% ...)", set(), QUICK, partial)
     assert got == (
         "inconclusive (one of the two figures only, shrunk profile `quick`); "
         "the numbers lean: maze8: not supported (3% ...)"
     )
-    assert _caveated("maze8: supported", set(), PAPER) == "maze8: supported"
+    assert caveated("maze8: supported", set(), PAPER) == "maze8: supported"
 
 
 def test_window_means_are_per_seed(results):
@@ -446,20 +449,20 @@ def test_window_means_are_per_seed(results):
     atari(results, "breakout", "base", early=10.0, late=20.0, spread=1.0)
     spec = resolve("breakout", "base", "paper", None, "careful")
     runs = report.analysis.load_method_runs(results, spec)
-    assert report.per_seed(runs, "early").tolist() == [8.0, 9.0, 10.0, 11.0, 12.0]
-    assert report.per_seed(runs, "convergence").tolist() == [18.0, 19.0, 20.0, 21.0, 22.0]
+    assert judging.per_seed(runs, "early").tolist() == [8.0, 9.0, 10.0, 11.0, 12.0]
+    assert judging.per_seed(runs, "convergence").tolist() == [18.0, 19.0, 20.0, 21.0, 22.0]
 
 
 def test_a_value_never_reached_keeps_its_sign():
-    assert report._fmt(float("inf")) == "not reached"
-    assert report._fmt(-float("inf")) == "-not reached"
-    assert report._fmt(report.stats.CENSORED) == "not reached"
-    assert report._fmt(-report.stats.CENSORED) == "-not reached"
-    assert report._fmt(1234.4) == "1,234" and report._fmt(-12.34) == "-12.3"
+    assert judging.fmt(float("inf")) == "not reached"
+    assert judging.fmt(-float("inf")) == "-not reached"
+    assert judging.fmt(report.stats.CENSORED) == "not reached"
+    assert judging.fmt(-report.stats.CENSORED) == "-not reached"
+    assert judging.fmt(1234.4) == "1,234" and judging.fmt(-12.34) == "-12.3"
 
 
 def test_claim7_judged_on_one_figure_only_is_inconclusive():
-    one = report.claim7_combined(["maze8: supported"], {5}, PAPER)
+    one = judging.claim7_combined(["maze8: supported"], {5}, PAPER)
     assert one == "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
     both = ["maze8: supported", "breakout: supported"]
-    assert report.claim7_combined(both, {5}, PAPER) == ("maze8: supported; breakout: supported")
+    assert judging.claim7_combined(both, {5}, PAPER) == ("maze8: supported; breakout: supported")

@@ -1,7 +1,7 @@
 """Exact resume: real `practice run` processes killed by real signals, then rerun.
 
 Each method runs once uninterrupted; then again in another store, stopped by a
-signal at exact points (``practicecli/faults.py``: the process signals itself when
+signal at exact points (``practicecli/run/faults.py``: the process signals itself when
 it reaches an env step, a practice update, a collected transition, or halfway
 through writing a checkpoint), rerun after each stop, and finally left to finish.
 Every row of ``episodes.parquet`` and ``_steps.parquet`` must equal the
@@ -22,8 +22,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from practicecli.provenance import cpu
-from practicecli.store import RunLock, Store
+from practicecli.results.provenance import cpu
+from practicecli.results.store import RunLock, Store
 
 pytestmark = pytest.mark.slow  # real processes, signals, Ray: minutes
 
@@ -214,7 +214,8 @@ def test_a_locked_run_is_skipped_or_waited_for(references, tmp_path):
         [
             sys.executable,
             "-c",
-            "import sys, time; from pathlib import Path; from practicecli.store import RunLock;"
+            "import sys, time; from pathlib import Path;"
+            " from practicecli.results.store import RunLock;"
             "lock = RunLock(Path(sys.argv[1])); lock.acquire(); print('held', flush=True);"
             "time.sleep(600)",
             str(run_dir),

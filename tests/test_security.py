@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from practicecli import files, integrity, store
+from practicecli.results import files, integrity, store
 
 REPO = Path(__file__).parents[1]
 PAPER = REPO / "evidence" / "paper"

@@ -1,4 +1,4 @@
-"""Claim 7's activation comparison (practicecli/similarity.py) on hand-made activations:
+"""Claim 7's activation comparison (practicecli/thesis/similarity.py) on hand-made activations:
 each filter's mean map subtracted, filters dead in both networks excluded and counted,
 every seed pooled, and the maze's whole observation set as the states."""
 
@@ -9,9 +9,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from practicecli import similarity
 from practicecli.envs import registry
-from practicecli.profiles import resolve
+from practicecli.specs.profiles import resolve
+from practicecli.thesis import similarity
 
 
 def maps(*filters: np.ndarray) -> np.ndarray:

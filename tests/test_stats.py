@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from practicecli import stats
+from practicecli.results import stats
 
 
 def test_bootstrap_ci_is_fixed_by_its_seed_and_brackets_the_mean():
@@ -78,7 +78,7 @@ def test_moving_average_counts_only_full_windows():
 
 
 def test_linear_cka_hand_values():
-    from practicecli.similarity import linear_cka
+    from practicecli.thesis.similarity import linear_cka
 
     rng = np.random.default_rng(0)
     x = rng.normal(size=(50, 6))
@@ -105,7 +105,7 @@ def test_linear_cka_hand_values():
 
 
 def test_filter_dissimilarity_hand_values():
-    from practicecli.similarity import filter_dissimilarity
+    from practicecli.thesis.similarity import filter_dissimilarity
 
     base = np.array([[[0.0, 1.0], [2.0, 3.0]]])
     maps_a = np.concatenate([base, base, base, np.zeros((1, 2, 2))])

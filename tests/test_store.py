@@ -1,4 +1,4 @@
-"""The results store (practicecli/store.py): run directories, the run lock, manifests,
+"""The results store (practicecli/results/store.py): run directories, the run lock, manifests,
 the schema guard, and the layout that `pandas.read_parquet(<store>/runs)` relies on."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import sys
 import pandas as pd
 import pytest
 
-from practicecli import files, store
 from practicecli.errors import RunFailure, UsageError
-from practicecli.profiles import resolve
+from practicecli.results import files, store
+from practicecli.specs.profiles import resolve
 
 
 def test_the_lock_is_exclusive_across_processes_and_names_its_holder(tmp_path):
@@ -23,7 +23,7 @@ def test_the_lock_is_exclusive_across_processes_and_names_its_holder(tmp_path):
     holder = store.RunLock(run).holder()
     assert holder is not None and holder["pid"] == os.getpid()
     code = (
-        "import sys; from pathlib import Path; from practicecli.store import RunLock; "
+        "import sys; from pathlib import Path; from practicecli.results.store import RunLock; "
         "print(RunLock(Path(sys.argv[1])).acquire())"
     )
     other = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True)
@@ -104,7 +104,7 @@ def test_an_old_manifest_reads_as_literal_and_a_truncated_one_is_corrupt(tmp_pat
 
 
 def test_a_cpu_is_named_with_the_flags_that_change_kernel_speed():
-    from practicecli.provenance import describe_cpu
+    from practicecli.results.provenance import describe_cpu
 
     assert describe_cpu("AMD EPYC", frozenset({"fma", "avx2", "sse4_2"})) == "AMD EPYC (AVX2)"
     xeon = frozenset({"avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16"})
@@ -113,7 +113,7 @@ def test_a_cpu_is_named_with_the_flags_that_change_kernel_speed():
 
 
 def test_a_resumed_runs_wall_time_splits_by_session():
-    from practicecli.provenance import sessions_with_wall
+    from practicecli.results.provenance import sessions_with_wall
 
     two = [
         {"cpu": "Intel Xeon (AVX2, AMX)", "started": "t0", "wall_s_before": 0.0},

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from practicecli import stats, store
+from practicecli.results import stats, store
 
 
 def run_name(manifest):

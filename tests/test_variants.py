@@ -1,4 +1,4 @@
-"""Named variants (practicecli/variants.py): what each changes, where it is defined, and
+"""Named variants (practicecli/specs/variants.py): what each changes, where it is defined, and
 that its runs carry its name apart from the plain method's."""
 
 from __future__ import annotations
@@ -6,11 +6,11 @@ from __future__ import annotations
 import pytest
 import torch
 
-from practicecli.engine import Engine
 from practicecli.errors import UsageError
-from practicecli.methods import Freeze, Train, Transfer, build_schedule
-from practicecli.profiles import resolve
-from practicecli.store import Store, run_id
+from practicecli.results.store import Store, run_id
+from practicecli.run.engine import Engine
+from practicecli.specs.methods import Freeze, Train, Transfer, build_schedule
+from practicecli.specs.profiles import resolve
 
 
 def test_one_step_locked_is_one_step_with_the_lock_and_nothing_else():

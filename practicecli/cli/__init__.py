@@ -5,9 +5,12 @@ PracticeError becomes one line on stderr and its exit code: 2 usage, 1 runtime).
 
 - ``run``: list, show, run
 - ``status``: status
-- ``results``: readings, oracle, plot, compare, aggregate, report
+- ``results``: readings, oracle, plot
+- ``verdicts``: compare, aggregate, report
 - ``bank``: export (a store, or TensorBoard scalars), import
-- ``bench``: bench replay, practice, throughput, update, memory
+- ``bench``: bench replay, practice, throughput, update, memory, calibrate
+
+May import: every layer below it (the top of the package).
 """
 
 from practicecli.cli.common import app, main
@@ -17,6 +20,7 @@ from practicecli.cli.common import app, main
 from practicecli.cli import run  # noqa: F401
 from practicecli.cli import status  # noqa: F401
 from practicecli.cli import results  # noqa: F401
+from practicecli.cli import verdicts  # noqa: F401
 from practicecli.cli import bank  # noqa: F401
 from practicecli.cli import bench  # noqa: F401
 # isort: on

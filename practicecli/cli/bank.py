@@ -1,6 +1,6 @@
 """`practice export` and `practice import`: bank finished runs in another store (or
 their scalars for TensorBoard) and combine stores. Each command parses, calls
-practicecli.bank / practicecli.tblog, and renders."""
+practicecli.results.bank / practicecli.results.tblog, and renders."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from typing import Annotated, Any
 
 import typer
 
-from practicecli import store
 from practicecli.cli.common import (
     ResultsDir,
     app,
@@ -18,6 +17,7 @@ from practicecli.cli.common import (
     out,
 )
 from practicecli.errors import UsageError
+from practicecli.results import store
 
 
 @app.command("export", short_help="Copy finished runs, without checkpoints, to another store.")
@@ -43,7 +43,7 @@ def export_runs(
     evidence): rows, step logs, manifests, snapshots. A run already there with the same
     rows is skipped; one with different rows is refused (exit 1) and nothing is written.
     `practice export tensorboard --to DIR` writes every run's scalars for TensorBoard."""
-    from practicecli import bank
+    from practicecli.results import bank
 
     if what not in ("store", "tensorboard"):
         raise UsageError(f"export {what}: unknown (valid: store, tensorboard)")
@@ -51,7 +51,7 @@ def export_runs(
         raise UsageError("export: --to DIR is required (the directory to write into)")
     src = existing_store(results_dir, "--results-dir")
     if what == "tensorboard":
-        from practicecli import tblog
+        from practicecli.results import tblog
 
         for name, happened in tblog.export(src, to):
             out.print(f"{name}: {happened}", markup=False)
@@ -59,7 +59,7 @@ def export_runs(
         return
     if to.resolve() == src.root.resolve():
         raise UsageError(f"--to {to}: is the --results-dir itself; choose another directory")
-    from practicecli.config import ENVS
+    from practicecli.specs.config import ENVS
 
     for e in env or []:
         if e not in ENVS:
@@ -80,7 +80,7 @@ def import_runs(
     """Add the finished runs of other stores to this one. A run already here with the
     same rows is skipped; one with different rows is refused (exit 1, naming both) and
     nothing is written."""
-    from practicecli import bank
+    from practicecli.results import bank
 
     srcs = [existing_store(p, "import") for p in sources]
     dest = store.Store(results_dir)
@@ -118,8 +118,8 @@ def verify(
     """Check every finished run's files against the sha256 hashes in its manifest: names
     any missing, changed or extra file, a symlink or special file, a manifest whose spec
     does not hash to its config_hash (exit 1). Runs in progress are skipped."""
-    from practicecli import integrity
     from practicecli.errors import RunFailure
+    from practicecli.results import integrity
 
     src = existing_store(results_dir, "--results-dir")
     runs = [d for d in src.run_dirs() if d.is_done()]

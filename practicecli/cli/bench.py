@@ -1,5 +1,5 @@
 """`practice bench ...`: benchmarks that print figures (a rich table or --json); the
-measuring is in practicecli.bench and practicecli.bench_memory."""
+measuring is in practicecli.bench (speed, calibrate, update, memory)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ from typing import Annotated, Any
 
 import typer
 
-from practicecli import costs
 from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
@@ -28,6 +27,7 @@ from practicecli.cli.common import (
     out,
 )
 from practicecli.errors import UsageError
+from practicecli.run import costs
 
 bench_app = typer.Typer(
     help="Benchmarks that print figures (rich table or --json).", no_args_is_help=True
@@ -51,7 +51,7 @@ SaveRatesOpt = Annotated[
 
 
 def warn_bf16(device: Any, precision: str) -> None:
-    from practicecli.costs import bf16_warning
+    from practicecli.run.costs import bf16_warning
 
     warning = bf16_warning(device, precision)
     if warning:
@@ -81,7 +81,7 @@ def bench_replay(
     as_json: JsonOpt = False,
 ) -> None:
     """Fill a replay with real transitions (random actions): bytes per transition, rates."""
-    from practicecli import bench
+    from practicecli.bench import speed as bench
 
     check_env(env)
     if capacity < 1:
@@ -104,9 +104,9 @@ def bench_practice(
 ) -> None:
     """Practice updates per second: plain (full head, default Adam), full head + fused
     Adam, and the taken-action slice + fused Adam; the slice's loss/gradient difference."""
-    from practicecli import bench
-    from practicecli.config import ENVS
-    from practicecli.devices import resolve_device
+    from practicecli.bench import speed as bench
+    from practicecli.run.devices import resolve_device
+    from practicecli.specs.config import ENVS
 
     envs = env or list(ENVS)
     for e in envs:
@@ -141,10 +141,10 @@ def bench_throughput(
 ) -> None:
     """Env steps per second of real base-DQN training at the paper settings (Atari:
     Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
-    from practicecli import bench
-    from practicecli.config import ATARI_ENVS
-    from practicecli.devices import resolve_device
-    from practicecli.profiles import resolve
+    from practicecli.bench import speed as bench
+    from practicecli.run.devices import resolve_device
+    from practicecli.specs.config import ATARI_ENVS
+    from practicecli.specs.profiles import resolve
 
     check_env(env)
     check_precision(precision)
@@ -206,13 +206,13 @@ def bench_update(
     as_json: JsonOpt = False,
 ) -> None:
     """DQN updates per second: the engine's update beside a bare PyTorch loop."""
-    from practicecli.devices import resolve_device
+    from practicecli.run.devices import resolve_device
 
     check_env(env)
     check_precision(precision)
     check_compile(compile_)
     check_counts(("--updates", updates), ("--rounds", rounds))
-    from practicecli import bench_update
+    from practicecli.bench import update as bench_update
 
     dev = resolve_device(device)
     warn_bf16(dev, precision)
@@ -228,7 +228,7 @@ def bench_memory(
 ) -> None:
     """Peak resident memory of the largest single smoke run and of `practice run all
     --seeds N --profile smoke` in one process (memory must not grow across runs)."""
-    from practicecli.bench_memory import bench_memory as measure
+    from practicecli.bench.memory import bench_memory as measure
 
     check_counts(("--seeds", seeds))
     _print_bench([measure(seeds)], as_json, "peak resident memory")
@@ -260,9 +260,10 @@ def bench_calibrate(
     clocks; they win over the short measurement), with their episode lengths."""
     import time
 
-    from practicecli import bench, store
-    from practicecli.devices import resolve_device
-    from practicecli.provenance import cpu_info, describe_cpu
+    from practicecli.bench import calibrate as bench
+    from practicecli.results import store
+    from practicecli.results.provenance import cpu_info, describe_cpu
+    from practicecli.run.devices import resolve_device
 
     for e in env or []:
         check_env(e)

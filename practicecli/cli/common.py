@@ -16,13 +16,15 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from practicecli import progress, readings, store
-from practicecli.config import (
+from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
+from practicecli.results import store
+from practicecli.run import progress
+from practicecli.specs import readings
+from practicecli.specs.config import (
     COMPILE_MODES,
     PRECISIONS,
     PROFILES,
 )
-from practicecli.errors import Interrupted, PracticeError, UsageError, disk_error, positive_int
 
 QUICKSTART = """\b
 First steps (docs/quickstart.md):
@@ -76,11 +78,17 @@ class PlainTable(Table):
 err = Console(stderr=True, markup=False)
 
 
+PROFILE_HELP = (
+    "Use runs of this profile (default: per environment, the most complete, paper first)."
+)
+
+
 def _version(value: bool) -> None:
     if value:
         import torch
 
-        from practicecli import __version__, provenance
+        from practicecli import __version__
+        from practicecli.results import provenance
 
         cuda = torch.version.cuda or "none"
         gpu = "available" if torch.cuda.is_available() else "not available"
@@ -225,7 +233,7 @@ def emit_table(
             rows = [dict(zip(headers, r, strict=True)) for r in body]
         sys.stdout.write(json.dumps(rows) + "\n")
     elif fmt == "markdown":
-        from practicecli import markdown
+        from practicecli.results import markdown
 
         sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body))
     else:
@@ -283,7 +291,7 @@ def evidence_hint(
         try:
             held = [
                 m for m in store.Store(study).manifests()
-                if m.status == "done" and (envs is None or m.env in envs)
+                if m.is_done and (envs is None or m.env in envs)
                 and (methods is None or m.method in methods)
             ]  # fmt: skip
         except PracticeError:  # a banked store this version cannot read: no hint from it
@@ -306,7 +314,7 @@ def check_output_file(path: Path, flag: str) -> None:
 
 
 def check_env(env: str) -> None:
-    from practicecli.config import ENVS
+    from practicecli.specs.config import ENVS
 
     if env not in ENVS:
         raise UsageError(f"--env {env}: unknown environment (valid: {', '.join(ENVS)})")

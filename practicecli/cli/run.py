@@ -17,7 +17,6 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from practicecli import costs, experiments, interrupts, store
 from practicecli.cli.common import (
     CompileOpt,
     DeviceOpt,
@@ -41,25 +40,15 @@ from practicecli.cli.common import (
     parse_seeds,
     reading_of,
 )
-from practicecli.config import RunSpec, flatten, format_value
-from practicecli.costs import worker_efficiency
+from practicecli.cli.plan import CONFIRM_OVER_H_DEFAULT, Plan
 from practicecli.errors import UsageError
-from practicecli.methods import build_schedule, size
-from practicecli.overrides import parse_overrides
-from practicecli.progress import PlainReporter, RichReporter
-
-# On a terminal, `practice run` asks before a plan estimated over this many hours
-# (PRACTICE_CONFIRM_OVER_H sets another; off a terminal it never asks).
-CONFIRM_OVER_H_DEFAULT = 12.0
-CONFIRM_ENV = "PRACTICE_CONFIRM_OVER_H"
-
-
-def _runs(n: int) -> str:
-    return f"{n} run" if n == 1 else f"{n} runs"
-
-
-def estimate_seconds(spec: RunSpec) -> float | None:
-    return costs.estimate_seconds(spec)
+from practicecli.results import store
+from practicecli.run import costs, interrupts
+from practicecli.run.progress import PlainReporter, RichReporter
+from practicecli.run.workers import EXECUTORS, Options, label_of, parse_workers
+from practicecli.specs.config import RunSpec, flatten, format_value
+from practicecli.specs.overrides import parse_overrides
+from practicecli.thesis import experiments
 
 
 @app.command("list", short_help="Every figure and table id, its runs and cost per seed.")
@@ -73,7 +62,7 @@ def list_figures(profile: Profile = "paper", fmt: FormatOpt = "table") -> None:
         keys = fig.run_keys() if experiments.needs_runs(fig) else []
         cost: float | None = 0.0
         if experiments.needs_runs(fig) and fig.kind == "reward":
-            ests = [estimate_seconds(s) for s in fig.specs(profile)]
+            ests = [costs.estimate_seconds(s) for s in fig.specs(profile)]
             cost = None if any(e is None for e in ests) else sum(e for e in ests if e is not None)
         elif experiments.needs_runs(fig):
             cost = None
@@ -192,8 +181,8 @@ def run(
     """
     import os
 
-    from practicecli import checkpoints, executors
-    from practicecli.devices import resolve_device
+    from practicecli.run import checkpoints, executors
+    from practicecli.run.devices import resolve_device
 
     if trust_checkpoint:  # in the environment, so worker processes see it too
         os.environ[checkpoints.TRUST_ENV] = "1"
@@ -214,12 +203,13 @@ def run(
     )
     _check_layouts(plan)  # a malformed map is a usage error before anything is written
     results = store.Store(results_dir)
-    todo = [spec for spec, seed in plan if not _is_done(results, spec, seed)]
+    planned = Plan(plan, results)  # each manifest read once
+    todo = planned.todo()
     opts = _executor_options(
         executor, workers, threads_per_run, address, cpus, gpus, wait, device, todo
     )
     if tensorboard is not None:
-        from practicecli import tblog
+        from practicecli.results import tblog
 
         tblog.writer_class()  # a one-line usage error if the extra is missing
         if tensorboard.exists() and not tensorboard.is_dir():
@@ -227,7 +217,7 @@ def run(
         opts = dataclasses.replace(opts, tensorboard=str(tensorboard))
     n_workers = opts.workers if opts.executor == "local" else 1
     if opts.executor == "local":
-        from practicecli.costs import bf16_warning
+        from practicecli.run.costs import bf16_warning
 
         for prec in sorted({spec.precision for spec, _ in plan}):
             warning = bf16_warning(resolve_device(device), prec)
@@ -235,19 +225,19 @@ def run(
                 err.print(warning, markup=False, highlight=False, soft_wrap=True)
     figs = experiments.figures_of(targets, profile, overrides, reading_of(reading))
     if dry_run:
-        _print_plan(plan, results, n_workers, figs)
+        planned.print(n_workers, figs)
         return
     if not yes:
-        _confirm_long_plan(plan, results, n_workers, profile, figs, reading_of(reading),
+        planned.confirm(n_workers, profile, figs, reading_of(reading),
                            (targets, overrides, seed_list, method, env))  # fmt: skip
     # On Ray the workers resolve `auto` themselves (the driver may have no GPU).
     dev = resolve_device(device) if opts.executor == "local" else None
     if opts.address is not None:
-        from practicecli import ray_executor
+        from practicecli.run import ray_executor
 
         ray_executor.check_address(opts.address)  # before the progress bars
     results.ensure_writable()
-    err.print(_plan_line(plan, results, n_workers, profile), markup=False, soft_wrap=True)
+    err.print(planned.line(n_workers, profile), markup=False, soft_wrap=True)
     summary: list[tuple[RunSpec, int, Any, float]] = []
     plain = not err.is_terminal  # a pipe, nohup, a CI log: rich would draw nothing
     bars = Progress(
@@ -262,14 +252,14 @@ def run(
     )
     with interrupts.deferred(), bars:
         overall = bars.add_task(f"runs ({profile})", total=len(plan))
-        labels = [executors.label_of(spec, seed) for spec, seed in plan]
+        labels = [label_of(spec, seed) for spec, seed in plan]
         reporters: dict[str, Any] = {
             label: PlainReporter(err, label) if plain else RichReporter(bars, overall, label)
             for label in labels
         }
 
         def done(spec: RunSpec, seed: int, result: Any, spent: float) -> None:
-            reporter = reporters[executors.label_of(spec, seed)]
+            reporter = reporters[label_of(spec, seed)]
             reporter.close()
             if result.status == "locked":
                 reporter.note(
@@ -316,13 +306,10 @@ def _executor_options(
     device: str,
     todo: list[RunSpec],
 ) -> Any:
-    from practicecli import executors
 
-    if executor not in executors.EXECUTORS:
-        raise UsageError(
-            f"--executor {executor}: unknown (valid: {', '.join(executors.EXECUTORS)})"
-        )
-    n = executors.parse_workers(workers, device, todo)
+    if executor not in EXECUTORS:
+        raise UsageError(f"--executor {executor}: unknown (valid: {', '.join(EXECUTORS)})")
+    n = parse_workers(workers, device, todo)
     if executor == "ray" and workers not in ("1", "auto"):
         raise UsageError(f"--workers {workers}: local only (Ray places runs by --cpus-per-run)")
     if executor == "local" and address is not None:
@@ -332,7 +319,7 @@ def _executor_options(
     if cpus <= 0 or gpus < 0:
         bad = f"--cpus-per-run {cpus:g}" if cpus <= 0 else f"--gpus-per-run {gpus:g}"
         raise UsageError(f"{bad}: must be positive (GPUs may be 0 or a fraction)")
-    return executors.Options(executor, n, threads, address, cpus, gpus, wait)
+    return Options(executor, n, threads, address, cpus, gpus, wait)
 
 
 def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
@@ -342,146 +329,3 @@ def _check_layouts(plan: list[tuple[RunSpec, int]]) -> None:
         e = spec.env
         if registry.info(e.id).is_grid and (e.map_file is not None or e.layout_seed is not None):
             registry.layout_of(spec)
-
-
-def _manifest(results: store.Store, spec: RunSpec, seed: int) -> store.Manifest | None:
-    return results.run_dir(spec, seed).manifest() if results.runs.is_dir() else None
-
-
-def _state(m: store.Manifest | None) -> str:
-    """new, done or resume (anything else with a manifest)."""
-    return "new" if m is None else ("done" if m.status == "done" else "resume")
-
-
-def _left_seconds(spec: RunSpec, m: store.Manifest | None) -> float | None:
-    """The estimated cost of what is left of a run: nothing if done, all of it if new,
-    from its saved position if it resumes."""
-    if m is None:
-        return estimate_seconds(spec)
-    if m.status == "done":
-        return 0.0
-    c = m.counters
-    return costs.estimate_seconds(spec, int(c.get("phase", 0)), int(c.get("phase_progress", 0)))
-
-
-def _is_done(results: store.Store, spec: RunSpec, seed: int) -> bool:
-    return _state(_manifest(results, spec, seed)) == "done"
-
-
-def _plan_wall(
-    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int
-) -> tuple[int, int, float]:
-    """(runs to do, of them resumed, estimated wall seconds with ``workers`` at once)."""
-    ms = [_manifest(results, spec, seed) for spec, seed in plan]
-    states = [_state(m) for m in ms]
-    ests = [
-        _left_seconds(spec, m) or 0.0
-        for (spec, _), m, st in zip(plan, ms, states, strict=True)
-        if st != "done"
-    ]
-    wall = sum(ests) / (workers * worker_efficiency()) if workers > 1 else sum(ests)
-    return len(ests), sum(st == "resume" for st in states), wall
-
-
-def confirm_over_s() -> float:
-    """The estimate above which `practice run` asks first on a terminal (seconds)."""
-    import os
-
-    from practicecli.errors import non_negative_float
-
-    text = os.environ.get(CONFIRM_ENV)
-    if text is None:
-        return CONFIRM_OVER_H_DEFAULT * 3600
-    return non_negative_float(CONFIRM_ENV, text, "a number of hours >= 0, e.g. 12") * 3600
-
-
-def _confirm_long_plan(
-    plan: list[tuple[RunSpec, int]],
-    results: store.Store,
-    workers: int,
-    profile: str,
-    figs: dict[str, list[str]],
-    reading: Any,
-    again: tuple[Any, ...],
-) -> None:
-    """On a terminal, a plan estimated over the threshold asks before anything is
-    written, naming the cheaper profiles and what they would cost; "no" exits 0."""
-    import sys
-
-    over = confirm_over_s()  # a bad PRACTICE_CONFIRM_OVER_H is an error on or off a terminal
-    if not (sys.stdin.isatty() and err.is_terminal):
-        return  # off a terminal the plan line is printed and it starts (README)
-    _, _, wall = _plan_wall(plan, results, workers)
-    if wall <= over:
-        return
-    from practicecli.config import PROFILES
-
-    targets, overrides, seeds, methods, envs = again
-    cheaper = []
-    for p in PROFILES:
-        if p == profile:
-            continue
-        other = experiments.plan_runs(targets, p, overrides, seeds, methods, envs, reading)
-        cost = _plan_wall(other, results, workers)[2]
-        if cost < wall:
-            cheaper.append(f"--profile {p} about {fmt_duration(cost)}")
-    named = ", ".join(dict.fromkeys(f for ids in figs.values() for f in ids))
-    err.print(_plan_line(plan, results, workers, profile), markup=False, soft_wrap=True)
-    alt = f"; cheaper: {', '.join(cheaper)}" if cheaper else ""
-    question = (
-        f"{named} at profile {profile} is estimated at {fmt_duration(wall)}{alt}. "
-        "Start it? (--yes skips this question)"
-    )
-    if not typer.confirm(question, default=False, err=True):
-        err.print("not started; nothing was written", markup=False)
-        raise typer.Exit(0)
-
-
-def _plan_line(
-    plan: list[tuple[RunSpec, int]], results: store.Store, workers: int, profile: str
-) -> str:
-    """The first line of `practice run`: how much it is about to do."""
-    todo, resume, wall = _plan_wall(plan, results, workers)
-    return (
-        f"{_runs(len(plan))} at profile {profile}: {todo} to do ({resume} from a checkpoint), "
-        f"{len(plan) - todo} done; estimated {fmt_duration(wall)} with {workers} at once "
-        f"{costs.rates_words()} (`--dry-run` shows the plan)"
-    )
-
-
-def _print_plan(
-    plan: list[tuple[RunSpec, int]],
-    results: store.Store,
-    workers: int,
-    figs: dict[str, list[str]],
-) -> None:
-    table = PlainTable(title="Plan (dry run)")
-    for col in ("figure", "run", "seed", "config", "state", "est. time"):
-        table.add_column(col)
-    total = 0.0
-    for spec, seed in plan:
-        m = _manifest(results, spec, seed)
-        state = _state(m).replace("done", "skip (done)")
-        if state == "resume" and m is not None:  # where it resumes; est. is what is left
-            phase, done = m.counters.get("phase", 0), m.counters.get("phase_progress", 0)
-            schedule = build_schedule(spec)
-            if phase < len(schedule):
-                total_units, unit = size(schedule[phase])
-                state += f" (phase {phase + 1}/{len(schedule)}, {done}/{total_units} {unit})"
-        est = _left_seconds(spec, m)
-        total += est or 0.0
-        table.add_row(
-            ", ".join(figs.get(spec.config_hash, [])),
-            f"{spec.env.id}/{spec.arm}",
-            str(seed),
-            spec.config_hash,
-            state,
-            fmt_duration(est),
-        )
-    out.print(table)
-    line = f"{_runs(len(plan))}, estimated {fmt_duration(total)} one after another"
-    line += f" {costs.rates_words()}"
-    if workers > 1:
-        wall = total / (workers * worker_efficiency())
-        line += f"; {workers} at once (--workers): about {fmt_duration(wall)}"
-    out.print(line)

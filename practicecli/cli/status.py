@@ -9,7 +9,6 @@ import collections
 from pathlib import Path
 from typing import Any
 
-from practicecli import store
 from practicecli.cli.common import (
     FormatOpt,
     ResultsDir,
@@ -20,7 +19,8 @@ from practicecli.cli.common import (
     out,
 )
 from practicecli.errors import RunFailure
-from practicecli.methods import build_schedule, describe_position
+from practicecli.results import store
+from practicecli.specs.methods import build_schedule, describe_position
 
 
 def run_state(run_dir: store.RunDir) -> dict[str, Any]:
@@ -51,7 +51,7 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
         state, detail = "running", f"{store.describe_holder(holder)}; {saved}"
     elif m is None:
         state, detail = "started", "killed before anything was saved; reruns from scratch"
-    elif m.status == "done":
+    elif m.is_done:
         on = f" on {' and '.join(m.cpus())}" if m.sessions else ""
         state, detail = "done", f"{m.wall_s:.0f} s of wall time{on}"
     elif m.status == "failed":

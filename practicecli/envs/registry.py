@@ -15,8 +15,8 @@ import gymnasium as gym
 from practicecli.errors import UsageError
 
 if TYPE_CHECKING:
-    from practicecli.config import RunSpec
     from practicecli.envs.maze import MazeLayout
+    from practicecli.specs.config import RunSpec
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,419 @@
+"""`practice report`: the thesis's claims, our numbers, and a verdict for each.
+
+Every claim's rule is data (``CLAIMS``), declared before the runs it judges and
+printed in the report. A claim is a list of comparisons ``a RELATION b`` of one
+per-seed metric; each is judged on the 95% bootstrap interval of the difference
+(statistic of a minus statistic of b, seeds resampled within each method):
+
+- ``less``: supported if the whole interval is below 0, not supported if it is above
+  0, else inconclusive; ``greater`` the other way round;
+- ``equal`` ("comparable", "matches") needs positive evidence: supported if the whole
+  interval lies inside the declared margin, not supported if it lies wholly outside,
+  else inconclusive. Overlap alone is absence of evidence, not evidence of equality.
+
+A claim is supported if all its comparisons are, not supported if any is not, else
+inconclusive; then caveats (fewer than ``MIN_SEEDS`` seeds, a shrunk profile) make it
+inconclusive, saying which way the numbers lean; a thesis number the oracle rules out
+under the reading is said first ("infeasible under reading R").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from practicecli.errors import PracticeError
+from practicecli.results import markdown, stats, store
+from practicecli.specs import readings
+from practicecli.specs.config import MAZE_ENVS
+from practicecli.specs.profiles import resolve
+from practicecli.specs.readings import Reading
+from practicecli.thesis import analysis, atari100k, attribution, experiments, oracle
+from practicecli.thesis.claims import (
+    CLAIM7_RULE,
+    CLAIMS,
+    METRIC_WORDS,
+    MIN_SEEDS,
+    THESIS_MAZE_NUMBERS,
+    Claim,
+    ClaimResult,
+    Outcome,
+)
+from practicecli.thesis.judging import (
+    caveated,
+    claim7_combined,
+    claim7_verdict,
+    combine,
+    convergence_level,
+    describe,
+    fmt,
+    judge_comparison,
+    per_seed_stay,
+)
+
+# -- per-seed metrics ----------------------------------------------------------------------
+
+
+# -- judging one comparison ----------------------------------------------------------------
+
+
+# -- wording -------------------------------------------------------------------------------
+
+
+def _fmt_first(episode: int | None) -> str:
+    return "never (within the budget)" if episode is None else f"{episode} episodes"
+
+
+def _infeasible(claim: Claim, reading: Reading) -> str:
+    """'infeasible under reading R (...)' where even the optimal policy, acting under the
+    reading's ε at the paper budgets, reaches the threshold later than the thesis says
+    a method did; '' otherwise."""
+    out = []
+    for number, env, episodes, words in THESIS_MAZE_NUMBERS:
+        if number != claim.number:
+            continue
+        first = oracle.oracle_for(resolve(env, "base", "paper", None, reading))
+        reached = first.first_threshold_episode
+        if reached is None or reached > episodes:
+            out.append(
+                f"infeasible under reading {reading.name} (the thesis: {words}; the optimal "
+                f"policy under this ε first reaches 0 after {_fmt_first(reached)})"
+            )
+    return "; ".join(out)
+
+
+def feasible(reading: Reading) -> bool:
+    """Whether every thesis maze number is reachable by the oracle under ``reading``."""
+    return all(not _infeasible(c, reading) for c in CLAIMS if c.number in (1, 4))
+
+
+def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> Outcome | None:
+    if not fr.missing:
+        return None
+    which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
+    return Outcome(
+        [],
+        f"inconclusive (runs missing: {which}; make them with {analysis.missing_commands(fr)})",
+    )
+
+
+# -- the claims ----------------------------------------------------------------------------
+
+
+def _compared_claim(
+    results: store.Store, claim: Claim, profile: str | None, reading: Reading
+) -> Outcome:
+    runs: dict[tuple[str, str], analysis.MethodRuns] = {}
+    profiles: dict[str, str] = {}
+    needed = {(c.env, m) for c in claim.comparisons for m in (c.a, c.b)}
+    for fid in claim.figure.split("+"):
+        fig = experiments.get_figure(fid)
+        fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
+        fr.missing = [k for k in fr.missing if k in needed]  # only what the rule compares
+        gone = _missing(fig, fr)
+        if gone:
+            return gone
+        runs |= fr.runs
+        compared = {c.env for c in claim.comparisons}
+        profiles |= {e: p for e, p in fr.profiles.items() if e in compared}
+    prof = analysis.profile_label(profiles) if profiles else "paper"
+    lines: list[str] = []
+    verdicts = []
+    seeds: set[int] = set()
+    for c in claim.comparisons:
+        a, b = runs[(c.env, c.a)], runs[(c.env, c.b)]
+        seeds |= {len(a.seeds), len(b.seeds)}
+        j = judge_comparison(c, a, b)
+        verdicts.append(j.verdict)
+        lines.append(describe(j))
+    lines += _staying(claim, runs)
+    for env in dict.fromkeys(c.env for c in claim.comparisons):
+        if env in MAZE_ENVS:
+            spec = next(r.spec for (e, _), r in runs.items() if e == env)
+            floor = oracle.oracle_for(spec)
+            lines.append(
+                f"- {env} oracle (the optimal policy under the same ε and cap): its expected "
+                f"10-episode mean reaches 0 after {_fmt_first(floor.first_threshold_episode)}, "
+                "where a method's expected curve can first; one run of it, its own mean "
+                f"noisy, first does after {oracle.describe_passage(floor.first_passage)}"
+            )
+    if claim.number == 3:
+        levels = {m: convergence_level(runs[("breakout", m)]) for m in ("base", "one-step")}
+        base, one = fmt(levels["base"]), fmt(levels["one-step"])
+        lines.append(
+            f"- breakout convergence levels (the figure's dotted lines): base {base}, "
+            f"one-step {one}"
+        )
+    lines += _attribution_note(claim, results)
+    verdict = caveated(combine(verdicts), seeds, profiles)
+    infeasible = _infeasible(claim, reading)
+    if infeasible:
+        verdict = f"{infeasible}; {verdict}"
+    context = f"profile {prof}, reading {reading.name}, {_n_seeds(min(seeds))} per run"
+    final = claim.final_seeds
+    if final is not None and reading.name == readings.DEFAULT_READING:
+        n = min(seeds)
+        context += (
+            f"; final: the {final} declared seeds"
+            if n >= final
+            else f"; provisional: {n} of the {final} seeds declared for its final verdict"
+        )
+    return Outcome(lines, verdict, context)
+
+
+def _attribution_note(claim: Claim, results: store.Store) -> list[str]:
+    """Where a claim compares iterative with one-step on the arm's maze: what the arm
+    attributes iterative's gain to (its own section gives the numbers)."""
+    c = attribution.SAME
+    if not any((x.env, x.a, x.b) == (c.env, "iterative", "one-step") for x in claim.comparisons):
+        return []
+    j = attribution_judged(results)
+    if j is None:
+        return [
+            f"- {c.env}: what iterative's difference from one-step is, the attribution arm "
+            f"(`one-step-locked`, at the {attribution.PROFILE} profile), is not judged here: "
+            "its section says which runs it needs"
+        ]
+    return [
+        f"- {c.env}: what iterative's difference from one-step is (the attribution arm, "
+        f"`one-step-locked`, see its section): **{j[0]}**"
+    ]
+
+
+def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) -> list[str]:
+    """The secondary metric beside each time comparison (it judges nothing): from when
+    the moving average stays at or above the threshold, per method, and how many seeds
+    end above it. A first passage that falls back ("reached" at 42, ending at -507)
+    shows here as a late or missing stay."""
+    out = []
+    for env in dict.fromkeys(c.env for c in claim.comparisons if c.metric == "time"):
+        arms = dict.fromkeys(m for c in claim.comparisons if c.env == env for m in (c.a, c.b))
+        cells = []
+        for arm in arms:
+            r = runs[(env, arm)]
+            stay = per_seed_stay(r)
+            t = stats.time_to_threshold(stay)
+            ended = int(np.isfinite(stay).sum())
+            median = "never" if math.isinf(t.median) else f"{t.median:,.0f}"
+            cells.append(f"{arm} median {median} ({ended} of {len(stay)} seeds end above)")
+        unit = "episode" if env in MAZE_ENVS else "env step"
+        out.append(
+            f"- {env}, secondary (judges no claim): the {unit} from which the moving average "
+            f"stays at or above the threshold to the end: {'; '.join(cells)}"
+        )
+    return out
+
+
+def _n_seeds(n: int, what: str = "") -> str:
+    return f"{n} {what}seed{'' if n == 1 else 's'}"
+
+
+def _activation_claim(
+    results: store.Store, claim: Claim, profile: str | None, reading: Reading
+) -> Outcome:
+    from practicecli.thesis import similarity
+
+    lines: list[str] = []
+    verdicts: list[str] = []
+    seeds: set[int] = set()
+    profiles: dict[str, str] = {}
+    for fid in claim.figure.split("+"):
+        fig = experiments.get_figure(fid)
+        fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
+        panel = fig.panels[0]
+        one = fr.runs.get((panel.env, "one-step"))
+        if one is None:
+            lines.append(f"- {fid}: runs missing ({panel.env}/one-step)")
+            continue
+        profiles[panel.env] = fr.profile_of(panel.env)
+        pooled = similarity.pool(one, fr.runs.get((panel.env, "base")))
+        verdict, lo, hi = claim7_verdict(pooled.shares)
+        seeds.add(len(one.seeds))
+        corr = pooled.correlations
+        ref = pooled.reference_share()
+        ref_words = (
+            f"{ref:.0%} of base DQN's filters >= {similarity.SAME_CORR} between initialisation "
+            "and after RL training"
+            if pooled.reference
+            else f"no base reference ({pooled.reference_missing})"
+        )
+        first = pooled.seeds[0]
+        lines.append(
+            f"- {panel.env} ({fid}), {_n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
+            f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
+            f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
+            f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "
+            f"{pooled.dead} filters dead in both networks, excluded, {pooled.dead_one} dead in "
+            f"one only, scored 0; reference: {ref_words}; linear CKA (seed {first.seed}): "
+            + ", ".join(
+                f"{k} {v:.3f} (untrained {first.cka_untrained[k]:.3f})"
+                for k, v in first.cka.items()
+            )
+        )
+        verdicts.append(f"{panel.env}: {verdict}")
+    if not verdicts:
+        return Outcome(lines, "inconclusive", "no runs for either figure")
+    prof = analysis.profile_label(profiles)
+    return Outcome(
+        lines, claim7_combined(verdicts, seeds, profiles), f"profile {prof}, reading {reading.name}"
+    )
+
+
+def assess(
+    results: store.Store, profile: str | None = None, reading: Reading | None = None
+) -> list[ClaimResult]:
+    """Every claim judged on the runs of ``reading`` (the default reading if None)."""
+    r = readings.get(reading)
+    any_runs = results.runs.is_dir() and bool(results.manifests())
+    if not any_runs:
+        raise PracticeError(
+            f"no runs in {results.root}; make them with `practice run fig5.5 fig5.10 --seeds 5 "
+            f"--profile quick`"
+        )
+    out = []
+    for claim in CLAIMS:
+        if claim.comparisons:
+            metrics = dict.fromkeys(c.metric for c in claim.comparisons)
+            words = "; ".join(METRIC_WORDS[m] for m in metrics) + "."
+            rule = "; ".join(c.rule() for c in claim.comparisons) + "."
+        else:
+            words, rule = "", f"{CLAIM7_RULE}."
+        handler = _activation_claim if claim.number == 7 else _compared_claim
+        try:
+            outcome = handler(results, claim, profile, r)
+        except PracticeError as exc:
+            outcome = Outcome([], f"inconclusive ({exc})")
+        out.append(ClaimResult(claim, words, rule, outcome))
+    return out
+
+
+def readings_with_runs(results: store.Store) -> list[Reading]:
+    """The named readings that label some run in the store, the default first."""
+    labels = {m.reading for m in results.manifests()}
+    names = [
+        readings.DEFAULT_READING,
+        *(n for n in readings.READINGS if n != readings.DEFAULT_READING),
+    ]
+    return [readings.get(n) for n in names if n in labels]
+
+
+def _has_runs(cr: ClaimResult) -> bool:
+    missing = cr.verdict.startswith("inconclusive (runs missing")
+    return not missing and cr.outcome.context != "no runs for either figure"
+
+
+def verdicts_by_reading(
+    results: store.Store, profile: str | None, headline: Sequence[ClaimResult], reading: Reading
+) -> tuple[list[str], list[list[str]]]:
+    """(headers, rows): one row per claim, one column per reading with runs in the store
+    (the headline's reading first); a cell is the claim's category there, '-' where that
+    reading has no runs for the claim. Readings are judged apart, never together."""
+    others = [r for r in readings_with_runs(results) if r.name != reading.name]
+    judged = {reading.name: list(headline)}
+    for r in others:
+        judged[r.name] = assess(results, profile, r)
+    names = [reading.name, *(r.name for r in others)]
+    headers = ["claim", *(f"`{n}`" + (" (headline)" if n == reading.name else "") for n in names)]
+    rows = []
+    for i, cr in enumerate(headline):
+        cells = []
+        for n in names:
+            c = judged[n][i]
+            cells.append(c.category if _has_runs(c) else "-")
+        rows.append([f"{cr.claim.number} ({cr.claim.figure.replace('+', ', ')})", *cells])
+    return headers, rows
+
+
+def intro(reading: Reading) -> list[str]:
+    return [
+        "Each claim in the thesis's words, its rule (declared before the runs), our numbers "
+        "with 95% bootstrap intervals over seeds, and a verdict.",
+        f"Reading of the open maze settings: `{reading.name}` ({reading.describe_overrides()}; "
+        "`practice readings`). Runs of other readings are not used.",
+    ]
+
+
+def to_markdown(
+    claims: Sequence[ClaimResult],
+    reading: Reading,
+    by_reading: tuple[list[str], list[list[str]]] | None = None,
+) -> str:
+    out = ["# Does the thesis hold up?", ""]
+    for paragraph in intro(reading):
+        out += [paragraph, ""]
+    if by_reading is not None and len(by_reading[0]) > 2:
+        out += [
+            "## Every verdict under every reading",
+            "",
+            "Each claim judged on the runs of each reading that has some, apart (`-`: no "
+            "runs of that reading for the claim); the sections below are the headline's.",
+            "",
+            markdown.table(*by_reading).rstrip("\n"),
+            "",
+        ]
+    for cr in claims:
+        claim = cr.claim
+        out += [f"## Claim {claim.number} ({claim.figure})", "", f"> {claim.words}", ""]
+        if cr.metrics:
+            out += [f"Metrics: {cr.metrics}", ""]
+        out += [f"Rule: {cr.rule}", ""]
+        out += cr.outcome.lines()
+        out.append("")
+    return "\n".join(out)
+
+
+# -- the project's own arms ------------------------------------------------------------
+
+
+def attribution_judged(results: store.Store) -> tuple[str, list[str]] | None:
+    """(verdict, lines) of the arm on ``results``' paper runs, or None without them."""
+    fig = experiments.get_figure(attribution.FIGURE)
+    fr = analysis.load_figure_runs(results, fig, attribution.PROFILE)
+    if fr.missing:
+        return None
+    lines, verdicts = [], {}
+    for name, c in (("L", attribution.LOCK), ("E", attribution.SAME), ("I", attribution.ITER)):
+        j = judge_comparison(c, fr.runs[(attribution.ENV, c.a)], fr.runs[(attribution.ENV, c.b)])
+        verdicts[name] = j.verdict
+        lines.append(f"{name}: " + describe(j)[2:])
+    verdict = attribution.attribute(verdicts["L"], verdicts["E"], verdicts["I"])
+    seeds = min(len(r.seeds) for r in fr.runs.values())
+    if seeds < MIN_SEEDS:
+        verdict = f"inconclusive (only {seeds} seeds); the numbers lean: {verdict}"
+    elif verdict == "not attributed":
+        verdict = "not attributed (inconclusive)"
+    return verdict, lines
+
+
+def attribution_lines(results: store.Store) -> list[str]:
+    """The report's section on the arm (markdown lines)."""
+    out = [
+        "## The attribution arm on 8x8 (the project's, not a claim of the thesis)",
+        "",
+        f"> {attribution.QUESTION}",
+        "",
+        "Rule (declared before the runs, `practicecli/thesis/attribution.py`): "
+        f"{attribution.RULE}.",
+        "",
+    ]
+    j = attribution_judged(results)
+    if j is None:
+        return [
+            *out,
+            "- runs missing: make them with `practice run arm.locked --method "
+            "one-step-locked --seeds 5` (one-step and iterative at paper are fig5.10's)",
+            "",
+        ]
+    verdict, judged_lines = j
+    return [*out, *(f"- {ln}" for ln in judged_lines), f"- **Attribution: {verdict}**", ""]
+
+
+def build_report(
+    results: store.Store, profile: str | None = None, reading: Reading | None = None
+) -> str:
+    r = readings.get(reading)
+    claims = assess(results, profile, r)
+    text = to_markdown(claims, r, verdicts_by_reading(results, profile, claims, r))
+    return text + "\n".join([*attribution_lines(results), *atari100k.question_lines(results)])
