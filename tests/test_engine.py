@@ -14,7 +14,7 @@ from practicecli.results.store import Store
 from practicecli.run import checkpoints, faults
 from practicecli.run.engine import Engine, NullReporter
 from practicecli.run.runner import run_one
-from practicecli.specs.methods import Collect, Practice, Train
+from practicecli.specs.methods import Collect, Practice, Train, Transfer
 from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
@@ -97,6 +97,35 @@ def test_iterative_conv_layers_stay_locked_after_transfer(smoke_store):
         assert torch.equal(final["q"][name], after["practice"][name])
         assert torch.equal(final["practice"][name], after["practice"][name])
     assert not torch.equal(final["q"]["fc.weight"], after["q"]["fc.weight"])
+
+
+CONV = tuple(f"torso.conv{i}.{t}" for i in (1, 2, 3) for t in ("weight", "bias"))
+
+
+def test_one_step_transfer_puts_the_practice_conv_into_q(tmp_path):
+    """Right after one-step's Transfer phase the Q network's conv layers equal the
+    practice network's (and differ from what Q had before); the head is untouched.
+    Deleting the Transfer phase from one-step's schedule fails this test."""
+    eng = Engine(smoke("one-step"), 0, tmp_path / "run", CPU)
+    try:
+        schedule = eng.schedule
+        t = 2  # collect, practice, then the transfer
+        for i in range(t):
+            eng._run_phase(i, schedule[i])
+        q, practice = eng.learner.q_net, eng.learner.practice_net
+        before = {k: v.clone() for k, v in q.state_dict().items()}
+        eng._run_phase(t, schedule[t])
+        after_q, after_p = q.state_dict(), practice.state_dict()
+        for name in CONV:
+            assert torch.equal(after_q[name], after_p[name]), name
+            assert not torch.equal(before[name], after_p[name]), name
+        for name in ("torso.fc.weight", "q_head.weight"):  # not transferred
+            assert torch.equal(after_q[name], before[name]), name
+        target = eng.learner.target_net.state_dict()
+        assert torch.equal(target["torso.conv1.weight"], after_p["torso.conv1.weight"])  # follows
+        assert isinstance(schedule[t], Transfer)
+    finally:
+        eng.close()
 
 
 def test_one_step_fine_tunes_the_transferred_conv(smoke_store):

@@ -52,6 +52,51 @@ ENVS: dict[str, EnvInfo] = {
 }
 
 
+class RegistryMismatch(RuntimeError):
+    """The environment tables disagree: a programming error, named at import."""
+
+
+def check_tables(
+    registry: dict[str, EnvInfo] | None = None,
+    env_ids: tuple[str, ...] | None = None,
+    games: dict[str, str] | None = None,
+    rates: dict[str, Any] | None = None,
+) -> None:
+    """The registry against every other table of environment facts: ``config.ENVS``
+    (and its maze and Atari halves), the Atari game table ``envs.atari.GAMES`` and the
+    packaged rates (``data/rates.json``: env-step and practice rates per env). Raises
+    ``RegistryMismatch`` naming the first missing piece. Runs at import with the real
+    tables; the arguments replace them (the tests plant a mismatch)."""
+    import json
+    from importlib import resources
+
+    from practicecli.envs.atari import GAMES
+    from practicecli.specs.config import ATARI_ENVS, MAZE_ENVS
+    from practicecli.specs.config import ENVS as SPEC_ENVS
+
+    reg = ENVS if registry is None else registry
+    ids = SPEC_ENVS if env_ids is None else env_ids
+    games = GAMES if games is None else games
+    if rates is None:
+        rates = json.loads(resources.files("practicecli.data").joinpath("rates.json").read_text())
+    for e in ids:
+        if e not in reg:
+            raise RegistryMismatch(f"{e}: in config.ENVS but not in envs.registry.ENVS")
+    for e, i in reg.items():
+        if e not in ids:
+            raise RegistryMismatch(f"{e}: in envs.registry.ENVS but not in config.ENVS")
+        if env_ids is None and e not in (MAZE_ENVS if i.is_grid else ATARI_ENVS):
+            raise RegistryMismatch(f"{e}: its kind {i.kind!r} disagrees with config's env lists")
+        if not i.is_grid and e not in games:
+            raise RegistryMismatch(f"{e}: a game with no entry in envs.atari.GAMES")
+        for kind in ("seconds_per_env_step", "seconds_per_practice_step"):
+            if e not in rates.get(kind, {}):
+                raise RegistryMismatch(f"{e}: no {kind} in data/rates.json")
+    for g in games:
+        if g not in reg:
+            raise RegistryMismatch(f"{g}: in envs.atari.GAMES but not in envs.registry.ENVS")
+
+
 def info(env_id: str) -> EnvInfo:
     if env_id not in ENVS:
         raise UsageError(f"unknown environment {env_id!r} (valid: {', '.join(ENVS)})")
@@ -93,3 +138,6 @@ def game_over(terminated: Any, truncated: Any, info: dict[str, Any]) -> bool:
     if truncated:
         return True
     return bool(info.get("game_over", terminated))
+
+
+check_tables()  # a missing entry fails at import, naming the missing piece

@@ -37,6 +37,14 @@ FLAGS = (
     "--host-resolver-rules=MAP * ~NOTFOUND",
 )
 
+# Wait until the page's fonts are loaded and two frames are drawn: measured before that, a
+# loaded machine can report the fallback font's wrapping (a taller table).
+SETTLED_JS = """
+const done = arguments[arguments.length - 1];
+document.fonts.ready.then(() => requestAnimationFrame(() => requestAnimationFrame(
+  () => done(true))));
+"""
+
 LAYOUT_JS = """
 const box = (el) => { if (!el) return null; const r = el.getBoundingClientRect();
   return {top: r.top, bottom: r.bottom, left: r.left, right: r.right}; };
@@ -96,7 +104,9 @@ def screenshot(page: Path, width: int = 1280, height: int = 900, element: str = 
             "Emulation.setDeviceMetricsOverride",
             {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False},
         )
+        driver.set_script_timeout(60)
         driver.get(page.resolve().as_uri())
+        driver.execute_async_script(SETTLED_JS)
         layout = driver.execute_script(LAYOUT_JS, element)
         png = driver.get_screenshot_as_png()
     finally:

@@ -263,11 +263,11 @@ def draw_reward(
             reference=reference,
             seed_lines=matrices if look.seed_lines else None,
         )
-        if fig_def.id == "fig5.7":
-            # The thesis's two dotted lines: the convergence levels of base and one-step.
-            from practicecli.thesis.report import convergence_level
+        if fig_def.convergence_lines:
+            # The thesis's dotted lines (Fig. 5.7): the convergence levels of the methods.
+            from practicecli.thesis.judging import convergence_level
 
-            for method in ("base", "one-step"):
+            for method in fig_def.convergence_lines:
                 level = convergence_level(fr.runs[(panel.env, method)])
                 color = plots.METHOD_COLORS[method]
                 ax.axhline(level, color=color, linestyle=":", linewidth=1.2)
@@ -365,7 +365,7 @@ def draw_table(
     spec = resolve(panel.env, "iterative", used_profile, overrides, reading)
     if profile is None and results.runs.is_dir():
         # Prefer a profile whose runs exist: the table says what was actually run.
-        envs = {"table5.1": ("maze8", "maze16")}.get(fig_def.id, (panel.env,))
+        envs = fig_def.describes or (panel.env,)
         for prof in ("paper", "quick", "smoke"):
             cands = [resolve(e, m, prof, overrides, reading) for e in envs for m in METHODS]
             if any(results.find_runs(c) for c in cands):

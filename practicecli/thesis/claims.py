@@ -57,6 +57,10 @@ class Claim:
     figure: str  # figure ids joined by '+'
     words: str
     comparisons: tuple[Comparison, ...] = ()  # claim 7 has its own rule
+    # what judges it: its comparisons, or the activations of the practice and Q networks
+    judged_by: Literal["comparisons", "activations"] = "comparisons"
+    # (env, methods) whose convergence levels the report prints (the figure's dotted lines)
+    convergence_levels: tuple[str, tuple[str, ...]] | None = None
     # Declared before the runs that reach it: the seeds (0..N-1) whose verdict, under the
     # unchanged rule and the default reading, is the claim's final one; fewer seeds give
     # a provisional verdict, and no verdict short of N is final, however it leans.
@@ -89,6 +93,7 @@ CLAIMS = [
         "In Breakout ... its asymptotic performance is very high compared to the baseline "
         "(the two dotted lines: the convergence levels of base DQN and of practice DQN)",
         (C("breakout", "convergence", "one-step", "greater", "base"),),
+        convergence_levels=("breakout", ("base", "one-step")),
     ),
     Claim(
         4,
@@ -133,6 +138,7 @@ CLAIMS = [
         7,
         "fig6.1+fig6.2",
         "the activations are identical mostly, except for a few filters",
+        judged_by="activations",
     ),
 ]
 

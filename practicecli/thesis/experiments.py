@@ -38,6 +38,10 @@ class Figure:
     panels: tuple[Panel, ...] = ()
     threshold: float | None = None  # the thesis's dotted line
     source: str = ""  # where it is in the thesis
+    # reward figures: methods whose convergence levels are drawn dotted (Fig. 5.7)
+    convergence_lines: tuple[str, ...] = ()
+    # tables: the environments whose runs the table describes (default: its panel's)
+    describes: tuple[str, ...] = ()
 
     def run_keys(self) -> list[tuple[str, str]]:
         """(env, method) pairs, in drawing order, without repeats."""
@@ -105,6 +109,7 @@ FIGURES: dict[str, Figure] = {
             "epsilon",
             (Panel("breakout", BO),),
             source="Section 5.3.2",
+            convergence_lines=("base", "one-step"),
         ),
         Figure(
             "fig5.7",
@@ -192,6 +197,7 @@ FIGURES: dict[str, Figure] = {
             "table",
             (Panel("maze8", BOI),),
             source="Table 5.1",
+            describes=("maze8", "maze16"),
         ),
         Figure(
             "table5.2",

@@ -139,13 +139,10 @@ def _compared_claim(
                 "where a method's expected curve can first; one run of it, its own mean "
                 f"noisy, first does after {oracle.describe_passage(floor.first_passage)}"
             )
-    if claim.number == 3:
-        levels = {m: convergence_level(runs[("breakout", m)]) for m in ("base", "one-step")}
-        base, one = fmt(levels["base"]), fmt(levels["one-step"])
-        lines.append(
-            f"- breakout convergence levels (the figure's dotted lines): base {base}, "
-            f"one-step {one}"
-        )
+    if claim.convergence_levels is not None:
+        env, methods = claim.convergence_levels
+        levels = ", ".join(f"{m} {fmt(convergence_level(runs[(env, m)]))}" for m in methods)
+        lines.append(f"- {env} convergence levels (the figure's dotted lines): {levels}")
     lines += _attribution_note(claim, results)
     verdict = caveated(combine(verdicts), seeds, profiles)
     infeasible = _infeasible(claim, reading)
@@ -280,7 +277,9 @@ def assess(
             rule = "; ".join(c.rule() for c in claim.comparisons) + "."
         else:
             words, rule = "", f"{CLAIM7_RULE}."
-        handler = _activation_claim if claim.number == 7 else _compared_claim
+        handler = {"comparisons": _compared_claim, "activations": _activation_claim}[
+            claim.judged_by
+        ]
         try:
             outcome = handler(results, claim, profile, r)
         except PracticeError as exc:
