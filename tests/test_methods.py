@@ -5,16 +5,23 @@ from practicecli.specs.methods import Collect, Freeze, Practice, Train, Transfer
 from practicecli.specs.profiles import resolve
 
 
+def schedule(spec):
+    """The phases as a list (build_schedule shares one frozen tuple per spec)."""
+    phases = build_schedule(spec)
+    assert isinstance(phases, tuple) and phases is build_schedule(spec)
+    return list(phases)
+
+
 def _train_total(phases):
     return sum(p.amount for p in phases if isinstance(p, Train))
 
 
 def test_base_is_one_training_phase():
-    assert build_schedule(resolve("maze8", "base", "paper")) == [Train(300, "episodes")]
+    assert schedule(resolve("maze8", "base", "paper")) == [Train(300, "episodes")]
 
 
 def test_one_step_sequence():
-    assert build_schedule(resolve("maze8", "one-step", "paper")) == [
+    assert schedule(resolve("maze8", "one-step", "paper")) == [
         Collect(10_000),
         Practice(10_000, "practice_memory"),
         Transfer("practice", "q", CONV),
@@ -23,7 +30,7 @@ def test_one_step_sequence():
 
 
 def test_iterative_maze_sequence_freezes_conv_and_respects_the_budget():
-    phases = build_schedule(resolve("maze8", "iterative", "paper"))
+    phases = schedule(resolve("maze8", "iterative", "paper"))
     assert phases[:4] == [
         Collect(10_000),
         Practice(10_000, "practice_memory"),
@@ -43,7 +50,7 @@ def test_iterative_maze_sequence_freezes_conv_and_respects_the_budget():
 
 
 def test_iterative_atari_nothing_frozen_and_40_round_cap():
-    phases = build_schedule(resolve("breakout", "iterative", "paper"))
+    phases = schedule(resolve("breakout", "iterative", "paper"))
     assert not any(isinstance(p, Freeze) for p in phases)
     trains = [p for p in phases if isinstance(p, Train)]
     # 2M steps in rounds of 500k: 4 rounds fit within the cap of 40
@@ -54,7 +61,7 @@ def test_iterative_atari_nothing_frozen_and_40_round_cap():
 
 
 def test_shared_starts_with_training_and_practices_from_the_replay():
-    phases = build_schedule(resolve("breakout", "shared", "paper"))
+    phases = schedule(resolve("breakout", "shared", "paper"))
     assert phases[:4] == [
         Train(500_000, "env_steps"),
         Transfer("q", "practice", CONV),
@@ -68,6 +75,6 @@ def test_shared_starts_with_training_and_practices_from_the_replay():
 
 def test_n_iter_cap_leaves_a_final_training_phase():
     spec = resolve("maze8", "iterative", "paper", {"schedule.n_iter": "2"})
-    phases = build_schedule(spec)
+    phases = schedule(spec)
     trains = [p.amount for p in phases if isinstance(p, Train)]
     assert trains == [20, 20, 260]

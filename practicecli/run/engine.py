@@ -77,7 +77,7 @@ class Engine:
         self.files = store.RunDir(run_dir)
         self.run_dir = self.files.path
         self.reporter: Reporter = reporter or NullReporter()
-        self.schedule: list[Phase] = build_schedule(spec)
+        self.schedule: tuple[Phase, ...] = build_schedule(spec)
         self.counters = Counters()
         practices = [i for i, p in enumerate(self.schedule) if isinstance(p, Practice)]
         self._first_practice = practices[0] if practices else -1

@@ -9,6 +9,7 @@ command line as ``--set section.field=value`` (``practice show`` prints the keys
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import typing
@@ -221,8 +222,10 @@ class RunSpec:
     log_interval: int = 100  # env steps or gradient steps
     """Step-level logs (losses, ε) are averaged over this many steps."""
 
-    @property
+    @functools.cached_property
     def config_hash(self) -> str:
+        """The content hash, computed once per spec (a frozen spec cannot change; a
+        ``dataclasses.replace`` is a new spec with its own)."""
         return config_hash(self)
 
     @property

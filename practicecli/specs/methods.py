@@ -5,6 +5,8 @@ A schedule is a list of phases. Adding a method means writing its list here.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal, cast
 
@@ -84,7 +86,7 @@ def size(phase: Phase) -> tuple[int, str]:
     return 0, ""
 
 
-def describe_position(schedule: list[Phase], phase: int, progress: int) -> str:
+def describe_position(schedule: Sequence[Phase], phase: int, progress: int) -> str:
     """Where a run stands: ``phase 3/5 (practice 300 steps (practice memory)), 120/300``."""
     n = len(schedule)
     if phase >= n:
@@ -138,8 +140,19 @@ def _iterations(spec: RunSpec, first_rl: int, rounds: int, memory: Memory) -> li
     return phases
 
 
-def build_schedule(spec: RunSpec) -> list[Phase]:
-    """The phases of ``spec.method``, in order (docs/methods.md's method table)."""
+def build_schedule(spec: RunSpec) -> tuple[Phase, ...]:
+    """The phases of ``spec.method``, in order (docs/methods.md's method table). Built
+    once per spec and shared: the engine, the cost estimate, the compile decision and
+    the records all read the same tuple (phases are frozen, so nobody can change it)."""
+    return _schedule(spec)
+
+
+@functools.lru_cache(maxsize=256)
+def _schedule(spec: RunSpec) -> tuple[Phase, ...]:
+    return tuple(_phases(spec))
+
+
+def _phases(spec: RunSpec) -> list[Phase]:
     s, p = spec.schedule, spec.practice
     unit = s.budget_unit
     if spec.method == "base":
