@@ -303,3 +303,25 @@ def test_tables_off_a_terminal_print_at_their_natural_width():
     assert proc.returncode == 0, proc.stderr
     header = next(ln for ln in proc.stdout.splitlines() if "method" in ln)
     assert "episodes to 0 (median [95% CI])" in header and "…" not in proc.stdout
+
+
+def test_show_sources_names_the_step_that_set_each_value():
+    plain = invoke("show", "arm.locked", "--profile", "quick", "--set", "dqn.lr=0.002")
+    r = invoke("show", "arm.locked", "--profile", "quick", "--set", "dqn.lr=0.002", "--sources")
+    assert r.exit_code == 0, r.output
+    blocks = r.output.split("\n\n")
+    locked = next(b for b in blocks if b.startswith("# arm.locked maze8/one-step-locked "))
+    rows = {}
+    for line in locked.splitlines():
+        if " = " in line and not line.startswith("#"):
+            pair, _, where = line.partition("  # ")
+            rows[pair.split(" = ")[0].strip()] = (pair.strip(), where)
+    # the same key = value lines as without --sources, in the same order
+    same = next(b for b in plain.output.split("\n\n") if b.startswith(locked.splitlines()[0]))
+    assert [p for p, _ in rows.values()] == same.splitlines()[1:]
+    where = {k: w for k, (_, w) in rows.items()}
+    assert where["dqn.gamma"] == "paper"  # Table 5.1's 0.9
+    assert where["env.max_episode_steps"] == "profile quick"  # 500 moves shrunk to 150
+    assert where["dqn.epsilon.clock"] == "reading eps-per-step"  # the default reading
+    assert where["dqn.lr"] == "--set"
+    assert where["schedule.lock_after_transfer"] == "variant one-step-locked"

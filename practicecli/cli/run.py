@@ -48,6 +48,7 @@ from practicecli.run.progress import PlainReporter, RichReporter
 from practicecli.run.workers import EXECUTORS, Options, label_of, parse_workers
 from practicecli.specs.config import RunSpec, flatten, format_value
 from practicecli.specs.overrides import parse_overrides
+from practicecli.specs.profiles import resolve
 from practicecli.thesis import experiments
 
 
@@ -84,19 +85,34 @@ def show(
     profile: Profile = "paper",
     reading: ReadingOpt = None,
     set_: SetOpt = None,
+    with_sources: Annotated[
+        bool,
+        typer.Option(
+            "--sources",
+            help="After each value, which step set it: paper (the thesis), reading NAME, "
+            "profile NAME, variant NAME or --set.",
+        ),
+    ] = False,
 ) -> None:
     """Print the resolved spec of every run of TARGET, one `key = value` per line."""
+    from practicecli.specs.profiles import sources
+
     fig = experiments.get_figure(target)
-    specs = fig.specs(check_profile(profile), parse_overrides(set_ or []), reading_of(reading))
-    if not specs:
+    prof, overrides, r = check_profile(profile), parse_overrides(set_ or []), reading_of(reading)
+    if not fig.run_keys():
         out.print(f"# {fig.id}: needs no runs", markup=False)
-    for spec in specs:
+    for env_id, method in fig.run_keys():
+        spec = resolve(env_id, method, prof, overrides, r)
         out.print(
             f"# {fig.id} {spec.env.id}/{spec.arm} config_hash={spec.config_hash}",
             markup=False,
         )
+        where = sources(env_id, method, prof, overrides, r) if with_sources else {}
         for key, value in flatten(spec).items():
-            out.print(f"{key} = {format_value(value)}", markup=False, highlight=False)
+            line = f"{key} = {format_value(value)}"
+            if with_sources:
+                line = f"{line:<48}  # {where[key]}"
+            out.print(line, markup=False, highlight=False)
         out.print("")
 
 

@@ -13,6 +13,7 @@ from practicecli.specs.config import (
     MAZE_ENVS,
     PROFILES,
     RunSpec,
+    flatten,
 )
 from practicecli.specs.overrides import apply_overrides
 from practicecli.specs.paper import paper_spec
@@ -171,6 +172,40 @@ def _resolved(r: Reading, env: str, method: str, profile: str) -> RunSpec:
         raise UsageError(f"variant {method!r} is defined on {', '.join(v.envs)}, not {env!r}")
     spec = v.apply(_shrink(r.apply(paper_spec(env, v.method)), profile))
     return dataclasses.replace(spec, variant=v.name)
+
+
+def sources(
+    env: str,
+    method: str,
+    profile: str,
+    overrides: dict[str, str] | None = None,
+    reading: Reading | str | None = None,
+) -> dict[str, str]:
+    """Which step of ``resolve`` set each value of the spec: ``paper`` (the thesis's
+    numbers), ``reading NAME``, ``profile NAME`` (a shrunk budget), ``variant NAME`` or
+    ``--set``: the last step that changed it. Labels follow what they label."""
+    r = readings.get(reading)
+    v = variants.get(method)
+    if v is not None and env not in v.envs:
+        raise UsageError(f"variant {method!r} is defined on {', '.join(v.envs)}, not {env!r}")
+    stages: list[tuple[str, RunSpec]] = [("paper", paper_spec(env, v.method if v else method))]
+    stages.append((f"reading {r.name}", r.apply(stages[-1][1])))
+    stages.append((f"profile {profile}", _shrink(stages[-1][1], profile)))
+    if v is not None:
+        spec = dataclasses.replace(v.apply(stages[-1][1]), variant=v.name)
+        stages.append((f"variant {v.name}", spec))
+    final = resolve(env, method, profile, overrides, reading)
+    stages.append(("--set", dataclasses.replace(final, reading=stages[-1][1].reading)))
+    flat = [(name, flatten(spec)) for name, spec in stages]
+    out = {}
+    for key in flat[0][1]:
+        out[key] = next(
+            (name for (name, now), (_, before) in zip(flat[:0:-1], flat[-2::-1], strict=True)
+             if now[key] != before[key]),
+            "paper",
+        )  # fmt: skip
+    out["reading"] = f"reading {r.name}"
+    return out
 
 
 def _named_reading_with(spec: RunSpec, env: str, method: str, profile: str) -> str | None:
