@@ -110,11 +110,11 @@ def test_a_figure_saved_twice_is_byte_identical(tmp_path):
     from practicecli.look import origin
 
     paths = []
-    origin = origin.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
+    src = origin.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
     for where in ("a", "b"):
         fig, ax = plt.subplots()
         ax.plot([0, 1, 2], [1, 0, 1])
-        paths.append(origin.save(fig, tmp_path / where, "fig", origin))
+        paths.append(origin.save(fig, tmp_path / where, "fig", src))
     for first, second in zip(*paths, strict=True):
         assert first.suffix == second.suffix and first.read_bytes() == second.read_bytes()
     assert b"CreationDate" not in paths[0][1].read_bytes()

@@ -216,9 +216,9 @@ def render(
             [
                 f'<a href="#claim-{c.claim.number}">{c.claim.number}</a>',
                 html.escape(c.claim.figure.replace("+", ", ")),
-                inline(_short(c.claim.words, 110)),
+                inline(_short(c.claim.words, 90)),
                 badge(c.category),
-                inline(_short(_reason(c), 170)),
+                inline(_short(_reason(c), 130)),
             ]
             for c in claims
         ],
