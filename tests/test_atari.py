@@ -82,7 +82,7 @@ def test_pong_has_no_lives_to_lose():
 
 def test_iterative_and_shared_schedules_with_table_5_2():
     it = build_schedule(resolve("breakout", "iterative", "paper"))
-    assert it[:3] == [
+    assert list(it[:3]) == [
         Collect(100_000),
         Practice(1_000_000, "practice_memory"),
         Transfer("practice", "q", ("conv1", "conv2", "conv3")),
