@@ -104,3 +104,18 @@ def test_the_page_renders_in_a_headless_browser_with_the_verdicts_on_the_first_s
     # the green "supported" badge of claim 1 is drawn (#dafbe1 background)
     green = np.all(np.abs(pixels - np.array([0xDA, 0xFB, 0xE1]) / 255) < 0.02, axis=2)
     assert green.sum() > 200
+
+
+def test_a_cut_keeps_the_command_whole_and_never_leaves_code_open():
+    """The verdict table's cells are bounded; a command at the end survives the cut."""
+    from practicecli.look.html_report import _short
+
+    long = ("runs missing: breakout/base, breakout/one-step, breakout/iterative, "
+            "freeway/one-step, freeway/iterative; make them with "
+            "`practice run fig5.12 --seeds 5 --profile quick`")  # fmt: skip
+    assert _short(long, 130) == (
+        "runs missing: breakout/base, breakout/one-step, breakout/iterative, … "
+        "`practice run fig5.12 --seeds 5 --profile quick`"
+    )
+    assert _short("abc `def ghi jkl` mno pqr stu", 12) == "abc …"  # not "abc `def …"
+    assert _short("short enough", 12) == "short enough"

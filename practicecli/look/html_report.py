@@ -334,7 +334,19 @@ def _closing(text: str) -> int:
 
 
 def _short(words: str, limit: int = 140) -> str:
-    return words if len(words) <= limit else words[: limit - 1].rsplit(" ", 1)[0] + " …"
+    """At most ``limit`` characters, cut at a word. A command at the end (a code span)
+    is kept whole, the words before it cut instead; a cut never leaves a code span
+    open."""
+    if len(words) <= limit:
+        return words
+    end = re.search(r"`[^`]+`\s*$", words)
+    if end and len(end.group(0)) <= limit // 2:
+        room = limit - len(end.group(0)) - 2
+        return words[: end.start()][:room].rsplit(" ", 1)[0] + " … " + end.group(0)
+    cut = words[: limit - 1].rsplit(" ", 1)[0]
+    if cut.count("`") % 2:
+        cut = cut[: cut.rindex("`")].rstrip()
+    return cut + " …"
 
 
 def _claim_section(
