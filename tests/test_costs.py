@@ -57,9 +57,9 @@ def test_step_counts_equal_what_the_engine_did(smoke_store):
         assert manifest is not None
         c = manifest.counters
         n = costs.step_counts(spec)
-        assert c["practice_updates"] == n.practice_grad_steps, method
-        assert c["env_interactions"] - c["env_step"] == n.collect_env_steps, method
-        assert c["episode"] == n.rl_episodes, method
+        assert c.practice_updates == n.practice_grad_steps, method
+        assert c.env_interactions - c.env_step == n.collect_env_steps, method
+        assert c.episode == n.rl_episodes, method
 
 
 def test_rates_come_from_the_file_that_bench_writes(tmp_path, monkeypatch):

@@ -140,9 +140,9 @@ def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
     assert r.status == "skipped"
     m = smoke_store.run_dir(smoke("base"), 0).manifest()
     assert m is not None and m.status == "done"
-    assert m.spec["method"] == "base" and m.run_spec() == smoke("base")
+    assert m.spec == smoke("base") and m.run_spec() is m.spec  # a RunSpec, read back whole
     assert {"torch", "gymnasium", "python"} <= set(m.versions)
-    assert m.counters["episode"] == 6 and m.episodes == 6
+    assert m.counters.episode == 6 and m.episodes == 6
 
 
 def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch, smoke_store):
@@ -205,7 +205,7 @@ def test_a_phase_resumed_keeps_the_seconds_of_every_session(tmp_path, monkeypatc
     run_one(spec, 0, s, CPU)
     m = s.run_dir(spec, 0).manifest()
     assert m.status == "done"
-    spent = m.counters["phase_wall_s"]
+    spent = m.counters.phase_wall_s
     assert set(spent) == {"train"}  # base: one RL phase
     assert 1000.0 <= spent["train"] <= m.wall_s < spent["train"] + 60.0
 
@@ -232,7 +232,7 @@ def test_a_phase_end_checkpoint_is_charged_to_the_phase_that_ended(tmp_path, mon
     s.ensure_writable()
     run_one(spec, 0, s, CPU)
     m = s.run_dir(spec, 0).manifest()
-    spent = m.counters["phase_wall_s"]
+    spent = m.counters.phase_wall_s
     assert {"collect", "practice", "train"} <= set(spent)
     assert 1000.0 <= spent["collect"] < 1060.0
     assert spent["practice"] < 60.0

@@ -310,13 +310,13 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
 
 def _manifest(tmp_path, method="one-step", env="maze8", profile="smoke", **counters):
     from practicecli.results import store
-    from practicecli.specs.config import to_dict
+    from practicecli.results.rows import Counters
     from practicecli.specs.profiles import resolve
 
     spec = resolve(env, method, profile)
     return store.Manifest(
         run_id="r", env=env, method=method, config_hash=spec.config_hash, seed=0,
-        status="done", spec=to_dict(spec), counters=counters, torch_threads=1,
+        status="done", spec=spec, counters=Counters(**counters), torch_threads=1,
         sessions=[{"cpu": "Test CPU (AVX2)"}],
     ), spec  # fmt: skip
 

@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from practicecli.errors import RunFailure
-from practicecli.run.records import Counters, RunRecords
+from practicecli.results.rows import Counters
+from practicecli.run.records import RunRecords
 from practicecli.specs.profiles import resolve
 
 CPU = torch.device("cpu")
@@ -35,7 +36,7 @@ def test_an_interval_survives_a_state_round_trip_and_a_nan_stops_the_run():
     r, c = records("2"), Counters()
     r.log_loss("rl", torch.tensor(1.0), 1, 0.1, c, "run")
     again = records("2")
-    again.load_state_dict(r.state_dict())
+    again.load_state(r.state())
     again.log_loss("rl", torch.tensor(5.0), 2, 0.1, c, "run")
     assert again.step_rows[-1]["loss"] == 3.0  # the first loss came through the checkpoint
     again.log_loss("rl", torch.tensor(float("nan")), 3, 0.1, c, "run")

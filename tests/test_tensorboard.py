@@ -98,8 +98,8 @@ def test_export_writes_the_same_scalars_and_never_twice(trained, tmp_path, cli):
         tb, store.RunDir(manifest.dir).episodes(), store.RunDir(manifest.dir).steps()
     )
     (rate,) = tb["perf/env_steps_per_s"].values()  # one point: steps over training time
-    wall = manifest.counters["phase_wall_s"]["train"]
-    assert rate == pytest.approx(manifest.counters["env_step"] / wall, rel=1e-6)
+    wall = manifest.counters.phase_wall_s["train"]
+    assert rate == pytest.approx(manifest.counters.env_step / wall, rel=1e-6)
     events = sorted(p.name for p in (out / name).iterdir())
     again = cli("export", "tensorboard", "--results-dir", s.root, "--to", out)
     assert again.exit_code == 0 and "skipped (events already there)" in again.output

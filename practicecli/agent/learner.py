@@ -247,8 +247,7 @@ class Learner:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state["frozen"]:
-            nets = tuple(state.get("frozen_networks") or ("q", "practice"))
-            self.freeze(tuple(state["frozen"]), nets)
+            self.freeze(tuple(state["frozen"]), tuple(state["frozen_networks"]))
         self.q_net.load_state_dict(state["q_net"])
         self.rl_opt.load_state_dict(state["rl_opt"])
         if "target_net" in state:
@@ -265,7 +264,7 @@ class Learner:
         self.replay_rng.bit_generator.state = rng["replay"]
         self.practice_rng.bit_generator.state = rng["practice"]
         torch.set_rng_state(rng["torch"])
-        if "python" in rng:
+        if "python" in rng:  # not in checkpoints written before it was kept
             random.setstate(rng["python"])
 
     def close(self) -> None:

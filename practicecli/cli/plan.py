@@ -54,10 +54,7 @@ class Planned:
             return costs.estimate_seconds(self.spec)
         if m.is_done:
             return 0.0
-        c = m.counters
-        return costs.estimate_seconds(
-            self.spec, int(c.get("phase", 0)), int(c.get("phase_progress", 0))
-        )
+        return costs.estimate_seconds(self.spec, m.counters.phase, m.counters.phase_progress)
 
 
 class Plan:
@@ -103,7 +100,7 @@ class Plan:
             m, spec = r.manifest, r.spec
             state = r.state.replace("done", "skip (done)")
             if state == "resume" and m is not None:  # where it resumes; est. is what is left
-                phase, done = m.counters.get("phase", 0), m.counters.get("phase_progress", 0)
+                phase, done = m.counters.phase, m.counters.phase_progress
                 schedule = build_schedule(spec)
                 if phase < len(schedule):
                     total_units, unit = size(schedule[phase])

@@ -34,15 +34,13 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
     where = ""
     if m is not None:
         c = m.counters
-        row |= {"episodes": c.get("episode"), "updated": m.updated}
+        row |= {"episodes": c.episode, "updated": m.updated}
         row |= {"env": m.env, "method": m.method, "seed": m.seed}
         row |= {"profile": m.profile, "reading": m.reading}
         try:
-            where = describe_position(
-                build_schedule(m.run_spec()), c.get("phase", 0), c.get("phase_progress", 0)
-            )
-        except (KeyError, TypeError, ValueError):
-            where = f"phase {c.get('phase', '?')}"
+            where = describe_position(build_schedule(m.run_spec()), c.phase, c.phase_progress)
+        except (RunFailure, KeyError, TypeError, ValueError):
+            where = f"phase {c.phase}"
         ckpt = m.checkpoint_stats
         if ckpt and run_dir.checkpoint.exists():
             row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"

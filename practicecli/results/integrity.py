@@ -25,7 +25,6 @@ from pathlib import Path
 
 from practicecli.errors import RunFailure
 from practicecli.results import files, store
-from practicecli.specs.config import from_dict
 
 MAX_FILE_BYTES = 256 * 2**20  # the largest real one: a full snapshot of maze16, ~70 MB
 MAX_RUN_BYTES = 2**30  # everything a finished run keeps, checkpoints aside
@@ -106,11 +105,10 @@ def verify_run(run: store.RunDir) -> list[str]:
     problems = []
     if m.run_id != run.name:
         problems.append(f"{run.manifest_path}: run_id {m.run_id!r} is not the directory's name")
-    try:
-        if from_dict(m.spec).config_hash != m.config_hash:
-            problems.append(f"{run.manifest_path}: its spec does not hash to its config_hash")
-    except Exception:  # a spec that does not even build
-        problems.append(f"{run.manifest_path}: its spec cannot be read")
+    if m.spec is None:  # a spec that does not build fails the manifest's read above
+        problems.append(f"{run.manifest_path}: it holds no spec")
+    elif m.spec.config_hash != m.config_hash:
+        problems.append(f"{run.manifest_path}: its spec does not hash to its config_hash")
     if m.files is None:
         return [
             *problems,

@@ -3,9 +3,9 @@
 Layout under ``<results-dir>``::
 
     store.json                       schema version of the store
-    runs/<run id>/episodes.parquet   per-episode rows (EPISODE_SCHEMA)
+    runs/<run id>/episodes.parquet   per-episode rows (rows.EpisodeRow)
     runs/<run id>/_manifest.json     resolved spec, versions, git commit, status, timings
-    runs/<run id>/_steps.parquet     step-level logs (ε, losses; STEP_SCHEMA)
+    runs/<run id>/_steps.parquet     step-level logs (ε, losses; rows.StepRow)
     runs/<run id>/_checkpoint.pt     everything needed to continue the run (and .prev)
     runs/<run id>/_snapshots/*.pt    torso weights at phase ends (activation figures)
     runs/<run id>/_lock              held (flock) by the process running it: pid, host
@@ -28,11 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import pyarrow as pa
 
 from practicecli.errors import RunFailure, UsageError
 from practicecli.results import files, provenance
-from practicecli.specs.config import RunSpec, from_dict
+from practicecli.results.rows import Counters, EpisodeRow, StepRow
+from practicecli.specs.config import RunSpec, from_dict, to_dict
 
 SCHEMA_VERSION = 1
 
@@ -46,42 +46,24 @@ CHECKPOINT_PREV = "_checkpoint.prev.pt"
 LOCK = "_lock"
 LAST_CHECKPOINT = "last_checkpoint"  # the manifest's key for the latest checkpoint's cost
 
-EPISODE_SCHEMA = pa.schema(
-    [
-        ("env", pa.string()),
-        ("method", pa.string()),
-        ("config_hash", pa.string()),
-        ("seed", pa.int64()),
-        ("episode", pa.int64()),  # RL episode index, from 0
-        ("env_step", pa.int64()),  # RL env steps at the end of the episode
-        ("env_interactions", pa.int64()),  # RL steps + practice collection steps
-        ("return", pa.float64()),  # undiscounted return of the episode
-        ("length", pa.int64()),  # env steps in the episode
-        ("epsilon", pa.float64()),  # ε used during the episode (its last step)
-        ("phase", pa.int64()),  # index of the schedule phase the episode ended in
-        ("terminated", pa.bool_()),  # reached a terminal state (maze: the goal)
-        ("reading", pa.string()),  # the reading of the open settings (`practice readings`)
-        ("kind", pa.string()),  # train (ε-greedy, learned from) or eval (greedy, eval.*)
-    ]
-)
-
-STEP_SCHEMA = pa.schema(
-    [
-        ("kind", pa.string()),  # "rl" or "practice"
-        ("phase", pa.int64()),
-        ("env_step", pa.int64()),
-        ("grad_step", pa.int64()),  # gradient steps of this kind so far
-        ("loss", pa.float64()),  # mean loss over the logging interval
-        ("epsilon", pa.float64()),
-    ]
-)
-
 
 def run_id(spec: RunSpec, seed: int) -> str:
     return f"{spec.env.id}-{spec.arm}-{spec.config_hash}-s{seed}"
 
 
 REQUIRED = ("run_id", "env", "method", "config_hash", "seed", "status")  # Manifest's
+
+
+def _spec_of(obj: Any, where: Path | None) -> RunSpec | None:
+    """A manifest's ``spec`` as a ``RunSpec`` ({} or absent: none); a spec this version
+    cannot build is a corrupt manifest, named."""
+    if not obj:
+        return None
+    try:
+        return from_dict(obj)
+    except (TypeError, ValueError, AttributeError) as exc:
+        where_ = f"{where / MANIFEST}" if where is not None else "manifest"
+        raise RunFailure(f"{where_}: corrupt manifest (its spec: {exc})") from exc
 
 
 @dataclass
@@ -99,8 +81,8 @@ class Manifest:
     config_hash: str
     seed: int
     status: str  # running, interrupted, failed, done
-    spec: dict[str, Any] = field(default_factory=dict)  # the resolved RunSpec (config.to_dict)
-    counters: dict[str, Any] = field(default_factory=dict)  # engine.Counters
+    spec: RunSpec | None = None  # the resolved spec (None: a manifest written without one)
+    counters: Counters = field(default_factory=Counters)
     profile: str = "?"
     reading: str = "literal"
     error: str | None = None  # failed: why; interrupted: by which signal, where
@@ -143,6 +125,8 @@ class Manifest:
             raise RunFailure(f"{where_}: corrupt manifest (no {', '.join(missing)})")
         if known.get("reading") is None:
             known.pop("reading", None)
+        known["counters"] = Counters.from_json(known.get("counters"))
+        known["spec"] = _spec_of(known.get("spec"), where)
         extra = {k: v for k, v in obj.items() if k not in names}
         return cls(**known, extra=extra, dir=where)
 
@@ -153,6 +137,8 @@ class Manifest:
     def to_json(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out.pop("dir")
+        out["spec"] = {} if self.spec is None else to_dict(self.spec)
+        out["counters"] = self.counters.to_json()
         out[LAST_CHECKPOINT] = out.pop("checkpoint_stats")
         if out["files"] is None:  # a run in progress, or one finished before hashes existed
             del out["files"]
@@ -161,11 +147,14 @@ class Manifest:
         return out | out.pop("extra")
 
     def run_spec(self) -> RunSpec:
-        return from_dict(self.spec)
+        """The spec, for a manifest that must have one (every manifest the engine wrote)."""
+        if self.spec is None:
+            raise RunFailure(f"{self.dir or self.run_id}: its manifest holds no spec")
+        return self.spec
 
     @property
     def episodes(self) -> int:
-        return int(self.counters.get("episode", 0))
+        return self.counters.episode
 
     @property
     def threads(self) -> Any:
@@ -251,16 +240,11 @@ class RunDir:
     def episodes(self) -> pd.DataFrame:
         """Every episode row of the run, training and evaluation (column ``kind``)."""
         df = files.read_parquet(self.episodes_path)
-        # Rows written before readings and evaluation existed: literal, training.
-        if "reading" not in df.columns:
-            df["reading"] = "literal"
-        if "kind" not in df.columns:
-            df["kind"] = "train"
-        return df
+        return EpisodeRow.backfill(df)
 
     def steps(self) -> pd.DataFrame:
         if not self.steps_path.exists():
-            return pd.DataFrame(columns=STEP_SCHEMA.names)
+            return pd.DataFrame(columns=StepRow.columns())
         return files.read_parquet(self.steps_path)
 
     def snapshots(self) -> list[Path]:
@@ -272,8 +256,8 @@ class RunDir:
         files.write_json(self.manifest_path, manifest.to_json())
 
     def write_rows(self, rows: list[dict[str, Any]], step_rows: list[dict[str, Any]]) -> None:
-        files.write_table(self.episodes_path, rows, EPISODE_SCHEMA)
-        files.write_table(self.steps_path, step_rows, STEP_SCHEMA)
+        files.write_table(self.episodes_path, rows, EpisodeRow.SCHEMA)
+        files.write_table(self.steps_path, step_rows, StepRow.SCHEMA)
 
     def write_snapshot(self, name: str, data: bytes) -> None:
         files.write_bytes(self.snapshot_path(name), data)

@@ -135,7 +135,7 @@ def export(results: store.Store, to: Path) -> list[tuple[str, str]]:
             for s in steps.to_dict("records"):
                 scalars.loss(s)
             train = rows[rows["kind"] == "train"] if "kind" in rows else rows
-            wall = float((m.counters.get("phase_wall_s") or {}).get("train", 0))
+            wall = float(m.counters.phase_wall_s.get("train", 0))
             if len(train) and wall > 0:
                 scalars.rate(float(train["env_step"].max()) / wall, int(train["episode"].max()))
         finally:

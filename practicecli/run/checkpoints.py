@@ -1,4 +1,4 @@
-"""The checkpoint file protocol: state dicts in, state dicts out.
+"""The checkpoint: one typed ``RunState``, and the file protocol that writes and reads it.
 
 A run directory holds at most two checkpoints, ``store.CHECKPOINT`` and the previous
 one ``store.CHECKPOINT_PREV``, each beside its sha256. Writing one: the current file
@@ -9,8 +9,11 @@ at any moment leaves at least one complete, verifiable checkpoint. Reading one c
 the checksum and the run's content hash before anything is used.
 
 ``Checkpointer`` decides when a run checkpoints (by wall time, when forced, on a
-signal) and resumes it from the newest verified file. This module knows files, state
-dicts and a run's few hooks (``Resumable``); what goes into the state is the engine's.
+signal) and resumes it from the newest verified file. ``RunState`` is what a checkpoint
+holds, written and read here only: the run's counters, rows and position, and the
+learner's own state dict. Its layout on disk (``to_payload``: tensors and plain values,
+one flat dict) is the one every banked checkpoint has, and every fallback for a
+checkpoint written before a field existed is in ``RunState.from_payload``.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import contextlib
 import os
 import pickle
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -27,7 +31,9 @@ import torch
 from practicecli.agent.plain import as_tensors
 from practicecli.errors import Interrupted, RunFailure
 from practicecli.results import files, store
+from practicecli.results.rows import Counters
 from practicecli.run import faults, interrupts
+from practicecli.run.records import RecordsState
 
 TRUST_ENV = "PRACTICE_TRUST_CHECKPOINT"  # set by `practice run --trust-checkpoint`
 
@@ -54,14 +60,99 @@ class OldCheckpoint(RunFailure):
     """A checkpoint that cannot be read without unpickling (an older version's)."""
 
 
+@dataclass
+class Episode:
+    """The episode a checkpoint fell in: its last observation, return and length."""
+
+    obs: Any  # np.ndarray
+    return_: float
+    length: int
+
+
+# The payload's keys that are the run's own; every other top-level key is the learner's.
+_RUN_KEYS = ("run_id", "config_hash", "counters", "arithmetic", "env_state", "episode")
+_RECORD_KEYS = ("rows", "step_rows", "loss_acc", "sessions")
+
+
+@dataclass
+class RunState:
+    """Everything needed to continue a run, as one object (what a checkpoint holds)."""
+
+    run_id: str
+    config_hash: str
+    counters: Counters
+    arithmetic: dict[str, Any] | None  # threads and compile, as the run started
+    records: RecordsState
+    learner: dict[str, Any]  # Learner.state_dict: networks, optimizers, memories, draws
+    env_rng: dict[str, Any]  # the environment's bit generator
+    env_seeded: bool  # whether the environment was reset with its seed yet
+    env_state: list[Any] | bytes | None  # envs.state.env_state, mid-episode
+    episode: Episode | None  # None: the checkpoint fell between episodes
+
+    def to_payload(self) -> dict[str, Any]:
+        """The layout on disk: the learner's keys at the top, the environment's draws in
+        its ``rng``, beside the run's own keys."""
+        learner = dict(self.learner)
+        rng = dict(learner.pop("rng")) | {"env": self.env_rng, "env_seeded": self.env_seeded}
+        ep = self.episode
+        return learner | {
+            "rng": rng,
+            "rows": self.records.rows,
+            "step_rows": self.records.step_rows,
+            "loss_acc": self.records.loss_acc,
+            "sessions": self.records.sessions,
+            "run_id": self.run_id,
+            "config_hash": self.config_hash,
+            "counters": self.counters.to_json(),
+            "arithmetic": self.arithmetic,
+            "env_state": self.env_state,
+            "episode": None
+            if ep is None
+            else {"obs": ep.obs, "return": ep.return_, "length": ep.length},
+        }
+
+    @classmethod
+    def from_payload(cls, d: dict[str, Any]) -> RunState:
+        """A checkpoint's payload as a ``RunState``; a key an older version did not write
+        reads as what that version meant (raises KeyError where a required one is
+        missing)."""
+        rng = dict(d["rng"])
+        env_rng, env_seeded = rng.pop("env"), bool(rng.pop("env_seeded"))
+        learner = {k: v for k, v in d.items() if k not in _RUN_KEYS + _RECORD_KEYS}
+        learner["rng"] = rng
+        # before the networks a freeze covers were recorded, a freeze covered both
+        learner["frozen_networks"] = tuple(learner.get("frozen_networks") or ("q", "practice"))
+        ep = d.get("episode")
+        return cls(
+            run_id=str(d["run_id"]),
+            config_hash=str(d["config_hash"]),
+            counters=Counters.from_json(d["counters"]),
+            arithmetic=d.get("arithmetic"),
+            records=RecordsState(
+                rows=list(d["rows"]),
+                step_rows=list(d["step_rows"]),
+                loss_acc=dict(d["loss_acc"]),
+                sessions=list(d.get("sessions", [])),
+            ),
+            learner=learner,
+            env_rng=env_rng,
+            env_seeded=env_seeded,
+            env_state=d.get("env_state"),
+            episode=None
+            if ep is None
+            else Episode(ep["obs"], float(ep["return"]), int(ep["length"])),
+        )
+
+
 def _digest(path: Path) -> Path:
     return path.with_name(path.name + ".sha256")
 
 
 def write(run_dir: store.RunDir, state: dict[str, Any], attempt: int) -> dict[str, float]:
-    """Write ``state`` as the run's checkpoint, keeping the previous one; returns its
-    size in bytes and the seconds it took. ``attempt`` numbers the checkpoints of this
-    process (fault injection can cut one short)."""
+    """Write ``state`` (a ``RunState``'s payload, as tensors) as the run's checkpoint,
+    keeping the previous one; returns its size in bytes and the seconds it took.
+    ``attempt`` numbers the checkpoints of this process (fault injection can cut one
+    short)."""
     t0 = time.monotonic()
     path, prev = run_dir.checkpoints()
     digest = _digest(path)
@@ -76,7 +167,7 @@ def write(run_dir: store.RunDir, state: dict[str, Any], attempt: int) -> dict[st
     return {"bytes": path.stat().st_size, "seconds": round(time.monotonic() - t0, 3)}
 
 
-def load(path: Path, config_hash: str) -> tuple[dict[str, Any] | None, str | None]:
+def load(path: Path, config_hash: str) -> tuple[RunState | None, str | None]:
     """(state, None) for a verified checkpoint of this configuration; (None, why not)
     otherwise; (None, None) if there is no such file."""
     if not path.exists():
@@ -102,7 +193,10 @@ def load(path: Path, config_hash: str) -> tuple[dict[str, Any] | None, str | Non
         return None, f"it cannot be read ({type(exc).__name__})"
     if state.get("config_hash") != config_hash:
         return None, "it belongs to another configuration"
-    return state, None
+    try:
+        return RunState.from_payload(state), None
+    except (KeyError, TypeError) as exc:
+        return None, f"it lacks part of a run's state ({type(exc).__name__}: {exc})"
 
 
 def remove(run_dir: store.RunDir) -> None:
@@ -118,8 +212,8 @@ class Resumable(Protocol):
 
     files: store.RunDir
 
-    def state_dict(self) -> dict[str, Any]: ...
-    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+    def state(self) -> RunState: ...
+    def load_state(self, state: RunState) -> None: ...
     def position(self) -> tuple[int, ...]: ...
     def where(self) -> str: ...
     def check_finite(self) -> None: ...
@@ -146,7 +240,7 @@ class Checkpointer:
             if why is not None:
                 self.note(f"warning: {path} not used: {why}")
             if state is not None:
-                run.load_state_dict(state)
+                run.load_state(state)
                 self.last_position = run.position()
                 self.note(f"resuming {run.files.name} from {path.name} at {run.where()}")
                 return True
@@ -162,7 +256,7 @@ class Checkpointer:
             return
         run.check_finite()
         self.written += 1
-        state = as_tensors(run.state_dict())
+        state = as_tensors(run.state().to_payload())
         if announce:
             self.note(f"{run.files.name}: checkpointing ({tensor_bytes(state) / 1e6:,.0f} MB)…")
         self.last = write(run.files, state, self.written)

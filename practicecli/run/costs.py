@@ -160,9 +160,9 @@ def episode_lengths(results: store.Store) -> list[dict[str, Any]]:
     (env, episode cap, reading), for ``practice bench episodes``."""
     groups: dict[tuple[str, int, str], list[tuple[int, int]]] = {}
     for m in results.manifests():
-        if not m.is_done or not m.spec:
+        spec = m.spec
+        if not m.is_done or spec is None:
             continue
-        spec = m.run_spec()
         if spec.schedule.budget_unit != "episodes":
             continue
         assert m.dir is not None

@@ -21,7 +21,6 @@ from __future__ import annotations
 import contextlib
 import gc
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -35,12 +34,13 @@ from practicecli.envs import registry
 from practicecli.envs.state import env_state, restore_env_state
 from practicecli.errors import Diverged, RunFailure
 from practicecli.results import integrity, provenance, store
+from practicecli.results.rows import Counters
 from practicecli.run import checkpoints, faults
 from practicecli.run.devices import torch_threads
 from practicecli.run.evaluation import Evaluator
 from practicecli.run.progress import NullReporter, Reporter
-from practicecli.run.records import Counters, RunRecords, measured_rates
-from practicecli.specs.config import RunSpec, to_dict
+from practicecli.run.records import RunRecords, measured_rates
+from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import (
     Collect,
     Freeze,
@@ -334,8 +334,8 @@ class Engine:
         s, wall = self.spec, self._wall()
         return store.Manifest(
             run_id=self.run_dir.name, env=s.env.id, method=s.arm, seed=self.seed,
-            config_hash=s.config_hash, status=status, error=error, spec=to_dict(s),
-            counters=asdict(self.counters), profile=s.profile, reading=s.reading,
+            config_hash=s.config_hash, status=status, error=error, spec=s,
+            counters=self.counters.copy(), profile=s.profile, reading=s.reading,
             schedule=[describe(p) for p in self.schedule], device=str(self.device),
             torch_threads=torch.get_num_threads(),  # the CPU kernels' summation order
             arithmetic=self.arithmetic,  # threads and compile, as the run started
@@ -353,9 +353,10 @@ class Engine:
 
     def _snapshot(self, name: str) -> None:
         """Torso weights of both networks (what the activation figures read)."""
-        self.files.write_snapshot(name, self.learner.snapshot({"counters": asdict(self.counters)}))
+        counters = self.counters.to_json()
+        self.files.write_snapshot(name, self.learner.snapshot({"counters": counters}))
 
-    def state_dict(self) -> dict[str, Any]:
+    def state(self) -> checkpoints.RunState:
         """The learner's state, the rows, and the run's own: counters, the arithmetic
         it started with, the environment in mid-episode (a checkpoint may fall there)."""
         self.counters.wall_s = self._wall()
@@ -365,45 +366,40 @@ class Engine:
         practice_net_later = practice_later or any(
             isinstance(p, Transfer) and p.source == "practice" for p in later
         )
-        state = self.learner.state_dict(practice_net_later, practice_later)
-        state |= self.records.state_dict()
-        state |= {
-            "run_id": self.run_dir.name,
-            "config_hash": self.spec.config_hash,
-            "counters": asdict(self.counters),
-            "arithmetic": self.arithmetic,
-            "env_state": env_state(self.env) if self._env_seeded else None,
-            "episode": None
+        return checkpoints.RunState(
+            run_id=self.run_dir.name,
+            config_hash=self.spec.config_hash,
+            counters=self.counters.copy(),
+            arithmetic=self.arithmetic,
+            records=self.records.state(),
+            learner=self.learner.state_dict(practice_net_later, practice_later),
+            env_rng=dict(self.env.unwrapped.np_random.bit_generator.state),
+            env_seeded=self._env_seeded,
+            env_state=env_state(self.env) if self._env_seeded else None,
+            episode=None
             if self._obs is None
-            else {"obs": self._obs.copy(), "return": self._ep_return, "length": self._ep_length},
-        }
-        state["rng"] |= {
-            "env": self.env.unwrapped.np_random.bit_generator.state,
-            "env_seeded": self._env_seeded,
-        }
-        return state
+            else checkpoints.Episode(self._obs.copy(), self._ep_return, self._ep_length),
+        )
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.counters = Counters(**state["counters"])
-        self.arithmetic = state.get("arithmetic")
-        self.records.load_state_dict(state)
-        self.learner.load_state_dict(state)
-        rng = state["rng"]
-        self.env.unwrapped.np_random.bit_generator.state = rng["env"]
-        self._env_seeded = bool(rng["env_seeded"])
-        if state.get("env_state") is not None:
+    def load_state(self, state: checkpoints.RunState) -> None:
+        self.counters = state.counters
+        self.arithmetic = state.arithmetic
+        self.records.load_state(state.records)
+        self.learner.load_state_dict(state.learner)
+        self.env.unwrapped.np_random.bit_generator.state = state.env_rng
+        self._env_seeded = state.env_seeded
+        if state.env_state is not None:
             try:
-                restore_env_state(self.env, state["env_state"], checkpoints.trusted())
+                restore_env_state(self.env, state.env_state, checkpoints.trusted())
             except ValueError as exc:
                 raise checkpoints.OldCheckpoint(
                     f"run {self.run_dir.name}: its checkpoint cannot be resumed: {exc}; "
                     "remove it and the rerun starts over, or pass --trust-checkpoint if you "
                     "wrote it"
                 ) from exc
-        episode = state.get("episode")
-        if episode is not None:
-            self._obs = np.asarray(episode["obs"]).copy()
-            self._ep_return, self._ep_length = float(episode["return"]), int(episode["length"])
+        if state.episode is not None:
+            self._obs = np.asarray(state.episode.obs).copy()
+            self._ep_return, self._ep_length = state.episode.return_, state.episode.length
         self._wall_at_start = self._mark = self.counters.wall_s
 
     def position(self) -> tuple[int, ...]:

@@ -16,7 +16,8 @@ import numpy as np
 
 from practicecli.agent.learner import Learner
 from practicecli.envs import registry
-from practicecli.run.records import Counters, RunRecords
+from practicecli.results.rows import Counters
+from practicecli.run.records import RunRecords
 from practicecli.specs.config import RunSpec
 
 FINAL_EVAL_KEY = 0xF1  # in the final evaluation's seeds: apart from the periodic ones

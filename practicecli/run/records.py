@@ -1,13 +1,12 @@
-"""What a run counts and records as it goes: its ``Counters``, one row per episode
-(``store.EPISODE_SCHEMA``), one row per logging interval of each loss
-(``store.STEP_SCHEMA``), and the same scalars to TensorBoard when asked (``tblog``).
+"""What a run records as it goes: one row per episode (``rows.EpisodeRow``), one row per
+logging interval of each loss (``rows.StepRow``), at the run's ``rows.Counters``, and
+the same scalars to TensorBoard when asked (``tblog``).
 The rows live here until the engine writes them, always from the checkpointed list
 (so rows after the last checkpoint roll back on a resume, never duplicate).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,41 +16,20 @@ import torch
 
 from practicecli.errors import Diverged
 from practicecli.results import tblog
+from practicecli.results.rows import Counters, EpisodeRow, StepRow
 from practicecli.results.store import Manifest
 from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import Collect, Practice, build_schedule
 
 
 @dataclass
-class Counters:
-    """Everything counted during a run, in its units."""
+class RecordsState:
+    """What a checkpoint keeps of a run's records (``checkpoints.RunState.records``)."""
 
-    env_step: int = 0  # RL env steps
-    env_interactions: int = 0  # RL env steps + practice collection env steps
-    episode: int = 0  # RL episodes finished
-    rl_updates: int = 0  # DQN gradient steps
-    practice_updates: int = 0  # practice gradient steps
-    phase: int = 0  # index of the current phase in the schedule
-    phase_progress: int = 0  # episodes, env steps or gradient steps done in the phase
-    wall_s: float = 0.0  # seconds of wall time spent, over all sessions
-    phase_wall_s: dict[str, float] = field(default_factory=dict)  # seconds per phase kind
-    eval_episodes: int = 0  # greedy evaluation episodes finished
-    stopped_early_at: int = -1  # RL env step at which the early-stopping rule fired
-    best_mean: float = float("-inf")  # early stopping: best mean of the last 100 returns
-    best_mean_step: int = 0  # early stopping: RL env step of that best
-
-    def charge(
-        self, schedule: Sequence[Any], now: float, since: float, phase: int | None = None
-    ) -> float:
-        """Add the run's wall seconds from ``since`` to ``now`` to the kind of ``phase``
-        (default: the current one), at the phase's end and at each checkpoint (so a phase
-        resumed keeps the seconds of every session, not only its last); returns ``now``,
-        the next mark."""
-        phase = self.phase if phase is None else phase
-        if phase < len(schedule):
-            kind = type(schedule[phase]).__name__.lower()
-            self.phase_wall_s[kind] = self.phase_wall_s.get(kind, 0.0) + now - since
-        return now
+    rows: list[dict[str, Any]]  # EpisodeRow records
+    step_rows: list[dict[str, Any]]  # StepRow records
+    loss_acc: dict[str, tuple[float, int]]  # per loss kind: the running sum and its count
+    sessions: list[dict[str, Any]] = field(default_factory=list)  # none in older checkpoints
 
 
 class RunRecords:
@@ -69,26 +47,16 @@ class RunRecords:
         self.sessions: list[dict[str, Any]] = []
 
     def episode_row(
-        self, counters: Any, ret: float, length: int, eps: float, terminated: bool, kind: str
+        self, c: Counters, ret: float, length: int, eps: float, terminated: bool, kind: str
     ) -> dict[str, Any]:
-        """One episode row (``store.EPISODE_SCHEMA``) at the engine's counters."""
-        c = counters
-        return {
-            "env": self.spec.env.id,
-            "method": self.spec.arm,
-            "config_hash": self.spec.config_hash,
-            "seed": self.seed,
-            "episode": c.episode,
-            "env_step": c.env_step,
-            "env_interactions": c.env_interactions,
-            "return": ret,
-            "length": length,
-            "epsilon": eps,
-            "phase": c.phase,
-            "terminated": terminated,
-            "reading": self.spec.reading,
-            "kind": kind,
-        }
+        """One episode row (``rows.EpisodeRow``, as its record) at the engine's counters."""
+        s = self.spec
+        return EpisodeRow(
+            env=s.env.id, method=s.arm, config_hash=s.config_hash, seed=self.seed,
+            episode=c.episode, env_step=c.env_step, env_interactions=c.env_interactions,
+            return_=ret, length=length, epsilon=eps, phase=c.phase, terminated=terminated,
+            reading=s.reading, kind=kind,
+        ).record()  # fmt: skip
 
     def add_episode(self, row: dict[str, Any]) -> None:
         self.rows.append(row)
@@ -106,7 +74,7 @@ class RunRecords:
         return out[::-1]
 
     def log_loss(
-        self, kind: str, loss: torch.Tensor, grad_step: int, eps: float, counters: Any,
+        self, kind: str, loss: torch.Tensor, grad_step: int, eps: float, counters: Counters,
         run_name: str,
     ) -> None:  # fmt: skip
         """Add one loss; every ``log_interval`` of them, one step row of their mean."""
@@ -119,14 +87,7 @@ class RunRecords:
             raise Diverged(
                 f"run {run_name}: the {kind} loss became {mean} at gradient step {grad_step}"
             )
-        step_row = {
-            "kind": kind,
-            "phase": counters.phase,
-            "env_step": counters.env_step,
-            "grad_step": grad_step,
-            "loss": mean,
-            "epsilon": eps,
-        }
+        step_row = StepRow(kind, counters.phase, counters.env_step, grad_step, mean, eps).record()
         self.step_rows.append(step_row)
         if self.scalars is not None:
             self.scalars.loss(step_row)
@@ -140,21 +101,21 @@ class RunRecords:
                 return kind, float(total.item())
         return None
 
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "rows": self.rows,
-            "step_rows": self.step_rows,
-            "loss_acc": {k: (float(v.item()), self._n[k]) for k, v in self._sum.items()},
-            "sessions": self.sessions,
-        }
+    def state(self) -> RecordsState:
+        return RecordsState(
+            rows=self.rows,
+            step_rows=self.step_rows,
+            loss_acc={k: (float(v.item()), self._n[k]) for k, v in self._sum.items()},
+            sessions=self.sessions,
+        )
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.rows = list(state["rows"])
-        self.step_rows = list(state["step_rows"])
-        for k, (total, n) in state["loss_acc"].items():
+    def load_state(self, state: RecordsState) -> None:
+        self.rows = list(state.rows)
+        self.step_rows = list(state.step_rows)
+        for k, (total, n) in state.loss_acc.items():
             self._sum[k].fill_(total)
             self._n[k] = n
-        self.sessions = list(state.get("sessions", []))  # none in older checkpoints
+        self.sessions = list(state.sessions)
 
     def open_tensorboard(self, root: Path) -> None:
         """Write scalars live under ``root``, back-filling the rows a resume brought."""
@@ -172,15 +133,14 @@ def measured_rates(m: Manifest) -> dict[str, Any]:
     step (Atari: steps before learning starts count 1/20, as in the estimate), per
     practice gradient step and per collected transition; with the torch threads and
     the CPU it ran on. {} where a run has no phase times."""
-    wall = m.counters.get("phase_wall_s") or {}
-    if not wall or not m.spec:
+    wall, spec = m.counters.phase_wall_s, m.spec
+    if not wall or spec is None:
         return {}
-    spec = m.run_spec()
     phases = build_schedule(spec)
     practice_steps = sum(p.grad_steps for p in phases if isinstance(p, Practice))
     collect_steps = sum(p.transitions for p in phases if isinstance(p, Collect))
     out: dict[str, Any] = {}
-    steps = int(m.counters.get("env_step", 0))
+    steps = m.counters.env_step
     if wall.get("train") and steps:
         atari = spec.schedule.budget_unit != "episodes"
         starts = min(spec.dqn.learning_starts, steps) if atari else 0

@@ -35,7 +35,7 @@ def _skip_if_done(run_dir: store.RunDir) -> RunResult | None:
         return None
     c = m.counters
     return RunResult(
-        run_dir.path, "skipped", c["episode"], c["env_step"], c["env_interactions"],
+        run_dir.path, "skipped", c.episode, c.env_step, c.env_interactions,
         float(m.wall_s), None,
     )  # fmt: skip
 
