@@ -69,7 +69,7 @@ def calibrate(
     (Atari: Breakout stands for all three games, as in the packaged rates; compiled as
     a paper run is) and per practice update; seconds per random transition. ``envs``:
     only these. Rows: kind, env, value, source."""
-    from practicecli.specs.config import ATARI_ENVS, ENVS
+    from practicecli.envs import registry
 
     threads = torch.get_num_threads()
     rows = []
@@ -82,10 +82,10 @@ def calibrate(
             note(f"{kind} {env or ''}: {value:.4g}{unit}")
 
     def wanted(env: str) -> bool:
-        if env in ATARI_ENVS and not atari:
+        if not registry.is_grid(env) and not atari:
             return False
         return envs is None or env in envs or (env == "breakout" and bool(
-            set(envs) & set(ATARI_ENVS)))  # fmt: skip
+            set(envs) & set(registry.games())))  # fmt: skip
 
     for env, (steps, starts) in CALIBRATION.items():
         if not wanted(env):
@@ -97,13 +97,13 @@ def calibrate(
             eff = worker_efficiency(sps)
             add("worker_efficiency", None, eff, "practice bench calibrate: maze8 in 1-thread "
                 "worker processes side by side, against one run on every core")  # fmt: skip
-        games = [e for e in ENVS if e in ATARI_ENVS and wanted(e) and (envs is None or e in envs)]
-        games = games if env in ATARI_ENVS else [env]
+        games = [e for e in registry.games() if wanted(e) and (envs is None or e in envs)]
+        games = [env] if registry.is_grid(env) else games
         for game in games:
             add("seconds_per_env_step", game, 1.0 / sps,
                 f"practice bench calibrate: {env}, {total:,} RL steps of base DQN "
                 f"({'compiled' if row['compiled'] else 'eager'})")  # fmt: skip
-    for env in ENVS:
+    for env in registry.ENVS:
         if not wanted(env) or (envs is not None and env not in envs):
             continue
         add("seconds_per_practice_step", env, practice_rate(env, device),

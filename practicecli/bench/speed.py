@@ -276,10 +276,9 @@ def bench_throughput(
 
     from practicecli.agent.update import compile_wanted
     from practicecli.run.engine import Engine
-    from practicecli.specs.config import ATARI_ENVS
     from practicecli.specs.profiles import resolve
 
-    atari = env_id in ATARI_ENVS
+    atari = not registry.is_grid(env_id)
     if compile_ == "auto":
         compile_ = "on" if compile_wanted(resolve(env_id, "base", "paper")) else "off"
     overrides = {

@@ -142,15 +142,15 @@ def bench_throughput(
     """Env steps per second of real base-DQN training at the paper settings (Atari:
     Table 5.2, replay 100,000; maze: Table 5.1), after learning starts."""
     from practicecli.bench import speed as bench
+    from practicecli.envs import registry
     from practicecli.run.devices import resolve_device
-    from practicecli.specs.config import ATARI_ENVS
     from practicecli.specs.profiles import resolve
 
     check_env(env)
     check_precision(precision)
     check_compile(compile_)
     if steps is None:
-        steps = 20_000 if env in ATARI_ENVS else 3_000
+        steps = 3_000 if registry.is_grid(env) else 20_000
     starts = resolve(env, "base", "paper").dqn.learning_starts
     if steps <= starts:
         raise UsageError(f"--steps {steps}: must exceed learning_starts={starts} for {env}")

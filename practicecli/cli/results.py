@@ -111,19 +111,19 @@ def oracle_cmd(
     which that expectation's 10-episode mean reaches the threshold (where a method's
     expected curve can first), and, over the replicates, when one run's own noisy mean
     first does (median and the range of 95% of runs)."""
-    from practicecli.specs.config import MAZE_ENVS
+    from practicecli.envs import registry
     from practicecli.specs.profiles import resolve
     from practicecli.thesis import oracle
 
     check_format(fmt)
     check_counts(("--replicates", replicates))
     fig = experiments.get_figure(target)
-    envs = [p.env for p in fig.panels if p.env in MAZE_ENVS]
+    envs = [p.env for p in fig.panels if registry.is_grid(p.env)]
     if not envs:
         mazes = [
             f.id
             for f in experiments.FIGURES.values()
-            if f.kind == "reward" and any(p.env in MAZE_ENVS for p in f.panels)
+            if f.kind == "reward" and any(registry.is_grid(p.env) for p in f.panels)
         ]
         raise UsageError(f"{target}: not a maze figure (valid: {', '.join(mazes)})")
     r = reading_of(reading)

@@ -97,6 +97,21 @@ def check_tables(
             raise RegistryMismatch(f"{g}: in envs.atari.GAMES but not in envs.registry.ENVS")
 
 
+def grids() -> tuple[str, ...]:
+    """The Visual Maze's ids (maze8, maze16), in order."""
+    return tuple(e for e, i in ENVS.items() if i.is_grid)
+
+
+def games() -> tuple[str, ...]:
+    """The Atari games' ids, in order."""
+    return tuple(e for e, i in ENVS.items() if not i.is_grid)
+
+
+def is_grid(env_id: str) -> bool:
+    """Whether ``env_id`` is a Visual Maze (unknown ids: a usage error, as ``info``)."""
+    return info(env_id).is_grid
+
+
 def info(env_id: str) -> EnvInfo:
     if env_id not in ENVS:
         raise UsageError(f"unknown environment {env_id!r} (valid: {', '.join(ENVS)})")

@@ -16,7 +16,7 @@ from practicecli.errors import PracticeError, RunFailure
 from practicecli.look import plots
 from practicecli.look.origin import Drawn, Look, Origin, origin_of, save
 from practicecli.results import markdown, stats, store
-from practicecli.specs.config import MAZE_ENVS, METHODS, RunSpec, format_value
+from practicecli.specs.config import METHODS, RunSpec, format_value
 from practicecli.specs.profiles import resolve
 from practicecli.specs.readings import Reading
 from practicecli.thesis import analysis, oracle
@@ -240,7 +240,7 @@ def draw_reward(
             fr, panel, lambda runs: analysis.seed_curves(runs)[:2], look.estimator
         )
         used |= _used(panel, n_seeds)
-        maze = panel.env in MAZE_ENVS
+        maze = registry.is_grid(panel.env)
         title = f"{panel.label} {panel.env}".strip()
         spec = fr.runs[(panel.env, panel.methods[0])].spec
         reference = None
@@ -346,7 +346,7 @@ def table_rows(spec: RunSpec) -> list[tuple[str, str]]:
     from practicecli.specs.config import flatten
 
     flat = flatten(spec)
-    rows = TABLE5_1_ROWS if spec.env.id in MAZE_ENVS else TABLE5_2_ROWS
+    rows = TABLE5_1_ROWS if registry.is_grid(spec.env.id) else TABLE5_2_ROWS
     return [(label, format_value(flat[key])) for label, key in rows]
 
 
@@ -372,7 +372,7 @@ def draw_table(
                 spec, used_profile = resolve(panel.env, "iterative", prof, overrides, reading), prof
                 break
     rows = table_rows(spec)
-    if spec.env.id not in MAZE_ENVS:  # base DQN has its own ε schedule (Fig. 5.6)
+    if not registry.is_grid(spec.env.id):  # base DQN has its own ε schedule (Fig. 5.6)
         base = resolve(panel.env, "base", used_profile, overrides, reading)
         at = next(i for i, r in enumerate(rows) if r[0].startswith("Epsilon decay"))
         rows.insert(

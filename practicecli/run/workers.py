@@ -56,11 +56,11 @@ def auto_workers(device: str, specs: Sequence[RunSpec] = ()) -> int:
     """
     import torch
 
-    from practicecli.specs.config import MAZE_ENVS
+    from practicecli.envs.registry import info
 
     if device != "cpu" and torch.cuda.is_available():
         n = torch.cuda.device_count()
-    elif specs and all(s.env.id in MAZE_ENVS for s in specs):
+    elif specs and all(info(s.env.id).is_grid for s in specs):
         n = cores()
         free = available_memory()
         if free is not None:

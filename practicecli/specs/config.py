@@ -44,6 +44,12 @@ class EnvConfig:
     """Episodes are truncated after this many moves (maze: 500 in the thesis; Atari:
     27,000 agent steps = 108,000 frames, ALE's default)."""
 
+    @property
+    def is_maze(self) -> bool:
+        """The Visual Maze, not an Atari game (``envs.registry`` checks at import that
+        its kinds agree with these lists)."""
+        return self.id in MAZE_ENVS
+
 
 @dataclass(frozen=True)
 class EpsilonConfig:
@@ -404,7 +410,7 @@ def validate(spec: RunSpec) -> None:
     need(spec.checkpoint_interval_s > 0, "checkpoint_interval_s", "must be > 0")
     need(spec.log_interval >= 1, "log_interval", "must be >= 1")
     need(s.early_stop_patience >= 1, "schedule.early_stop_patience", "must be >= 1")
-    atari = spec.env.id in ATARI_ENVS
+    atari = not spec.env.is_maze
     need(
         atari or p.target == "stack",
         "practice.target",

@@ -65,11 +65,12 @@ def _parse(key: str, raw: str, t: Any) -> Any:
     raise UsageError(f"--set {key}: cannot set a field of type {t}")
 
 
-def _replace_path(obj: Any, path: list[str], value: Any) -> Any:
+def replace_path(obj: Any, path: list[str], value: Any) -> Any:
+    """``obj`` with the field at ``path`` (a dotted key, split) set to ``value``."""
     if len(path) == 1:
         return dataclasses.replace(obj, **{path[0]: value})
     child = getattr(obj, path[0])
-    return dataclasses.replace(obj, **{path[0]: _replace_path(child, path[1:], value)})
+    return dataclasses.replace(obj, **{path[0]: replace_path(child, path[1:], value)})
 
 
 def parse_overrides(items: list[str]) -> dict[str, str]:
@@ -97,6 +98,6 @@ def apply_overrides(spec: RunSpec, overrides: dict[str, str]) -> RunSpec:
                 f"show TARGET` lists them, e.g. {', '.join(list(valid)[2:6])})"
             )
         t = _field_type(RunSpec, key.split("."))
-        spec = _replace_path(spec, key.split("."), _parse(key, raw, t))
+        spec = replace_path(spec, key.split("."), _parse(key, raw, t))
     validate(spec)
     return spec

@@ -12,11 +12,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from practicecli.envs import registry
 from practicecli.errors import RunFailure
 from practicecli.results import stats
 from practicecli.results.store import RunDir, Store
 from practicecli.specs import readings
-from practicecli.specs.config import MAZE_ENVS, PROFILES, RunSpec
+from practicecli.specs.config import PROFILES, RunSpec
 from practicecli.specs.methods import build_schedule
 from practicecli.specs.readings import DEFAULT_READING, Reading
 from practicecli.thesis.experiments import FIGURES, Figure
@@ -232,7 +233,7 @@ def seed_curves(runs: MethodRuns) -> tuple[np.ndarray, np.ndarray, str]:
     Atari: mean return of the last 100 episodes, x = RL env steps, 200 grid points.
     """
     df = runs.episodes
-    if runs.env in MAZE_ENVS:
+    if registry.is_grid(runs.env):
         n = int(df["episode"].max()) + 1 if len(df) else 0
         grid = np.arange(n, dtype=float)
         rows = []
@@ -295,7 +296,7 @@ class MethodMetrics:
 def per_seed_scores(runs: MethodRuns, threshold: float) -> dict[str, np.ndarray]:
     """Per-seed time to threshold, final performance, AUC, interactions."""
     times, stays, finals, aucs, inter, steps = [], [], [], [], [], []
-    maze = runs.env in MAZE_ENVS
+    maze = registry.is_grid(runs.env)
     for seed in runs.seeds:
         d = runs.episodes[runs.episodes["seed"] == seed].sort_values("episode")
         ret = d["return"].to_numpy(dtype=float)
@@ -329,7 +330,7 @@ def per_seed_scores(runs: MethodRuns, threshold: float) -> dict[str, np.ndarray]
 def eval_times(runs: MethodRuns, threshold: float) -> np.ndarray:
     """Per seed, the RL episodes (maze) or RL env steps (Atari) before the first greedy
     evaluation whose mean return over its episodes reaches the threshold (inf: never)."""
-    x = "episode" if runs.env in MAZE_ENVS else "env_step"
+    x = "episode" if registry.is_grid(runs.env) else "env_step"
     out = []
     for seed in runs.seeds:
         d = runs.evals[runs.evals["seed"] == seed]
@@ -355,7 +356,7 @@ def compare_methods(method_runs: list[MethodRuns], threshold: float) -> list[Met
                 method=r.method,
                 seeds=len(r.seeds),
                 time_to_threshold=stats.time_to_threshold(s["time"]),
-                time_unit="episodes" if r.env in MAZE_ENVS else "env steps",
+                time_unit=registry.info(r.env).x_unit,
                 final_mean=float(np.nanmean(s["final"])),
                 final_low=lo,
                 final_high=hi,

@@ -11,7 +11,7 @@ from typing import Literal
 from practicecli.envs import registry
 from practicecli.errors import UsageError, did_you_mean
 from practicecli.specs import readings
-from practicecli.specs.config import ATARI_ENVS, METHODS, RunSpec
+from practicecli.specs.config import METHODS, RunSpec
 from practicecli.specs.profiles import resolve
 from practicecli.specs.readings import Reading
 from practicecli.specs.variants import VARIANTS
@@ -209,7 +209,7 @@ FIGURES: dict[str, Figure] = {
     ]
 }
 
-ATARI = ATARI_ENVS
+ATARI = registry.games()
 
 
 def get_figure(fig_id: str) -> Figure:

@@ -199,10 +199,8 @@ def oracle_for(
 ) -> OracleCurve:
     """The oracle of a maze spec over its RL budget in episodes (cached per spec: a
     report or a figure asks for the same one more than once)."""
-    from practicecli.specs.config import MAZE_ENVS
-
-    if spec.env.id not in MAZE_ENVS:
-        raise UsageError(f"the oracle is for the maze (valid: {', '.join(MAZE_ENVS)})")
+    if not registry.is_grid(spec.env.id):
+        raise UsageError(f"the oracle is for the maze (valid: {', '.join(registry.grids())})")
     if spec.schedule.budget_unit != "episodes":
         raise UsageError("the oracle needs an RL budget in episodes (schedule.budget_unit)")
     e = spec.env

@@ -24,10 +24,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from practicecli.envs import registry
 from practicecli.errors import PracticeError
 from practicecli.results import markdown, stats, store
 from practicecli.specs import readings
-from practicecli.specs.config import MAZE_ENVS
 from practicecli.specs.profiles import resolve
 from practicecli.specs.readings import Reading
 from practicecli.thesis import analysis, atari100k, attribution, experiments, oracle
@@ -130,7 +130,7 @@ def _compared_claim(
         lines.append(describe(j))
     lines += _staying(claim, runs)
     for env in dict.fromkeys(c.env for c in claim.comparisons):
-        if env in MAZE_ENVS:
+        if registry.is_grid(env):
             spec = next(r.spec for (e, _), r in runs.items() if e == env)
             floor = oracle.oracle_for(spec)
             lines.append(
@@ -195,7 +195,7 @@ def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) 
             ended = int(np.isfinite(stay).sum())
             median = "never" if math.isinf(t.median) else f"{t.median:,.0f}"
             cells.append(f"{arm} median {median} ({ended} of {len(stay)} seeds end above)")
-        unit = "episode" if env in MAZE_ENVS else "env step"
+        unit = "episode" if registry.is_grid(env) else "env step"
         out.append(
             f"- {env}, secondary (judges no claim): the {unit} from which the moving average "
             f"stays at or above the threshold to the end: {'; '.join(cells)}"
