@@ -136,7 +136,7 @@ def claim1_by_reading(results: store.Store) -> list[tuple[str, str, str, str]]:
         expected = floor.first_threshold_episode
         at = f"{'never' if expected is None else expected} (expected)"
         at += f"; one run {med} [{low}, {high}]"
-        out.append((name, at, line or "runs missing", o.verdict))
+        out.append((name, at, line or "runs missing", str(o.verdict)))
     return out
 
 
@@ -211,7 +211,7 @@ def readme_block(
     for c in report.assess(results):
         if c.claim.number in JUDGED:
             rows.append(
-                [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, c.verdict]
+                [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, str(c.verdict)]
             )
     floor = {env: oracle.oracle_for(resolve(env, "base", prof)) for env, prof in COMPARED.items()}
     figs = [

@@ -37,7 +37,7 @@ def test_the_page_says_what_the_markdown_says(claim1_store):
     assert '<span class="badge supported">supported</span>' in summary
     for c in claims:  # every claim's verdict words, escaped, in its section
         assert f'id="claim-{c.claim.number}"' in page
-        assert html_report.inline(c.verdict) in page
+        assert html_report.inline(str(c.verdict)) in page
     # the run inventory: one row, 5 seeds of each method, done
     assert "0, 1, 2, 3, 4" in page and "5 done" in page
     assert ">CPU</th>" in page and "not recorded" in page  # hand-made: no sessions
@@ -61,18 +61,25 @@ def test_the_inventory_names_every_cpu_a_groups_runs_ran_on():
                        "633857c"]  # fmt: skip
 
 
-def test_the_why_column_unwraps_one_group_of_caveats_and_keeps_the_lean():
-    from practicecli.thesis.claims import CLAIMS, ClaimResult, Outcome
+def test_the_why_column_gives_the_caveats_and_keeps_the_lean():
+    from practicecli.thesis.claims import CLAIMS, ClaimResult, Outcome, Verdict
 
     def why(verdict):
         return html_report._reason(ClaimResult(CLAIMS[6], "", "", Outcome([], verdict)))
 
-    nested = "inconclusive (runs/x-s0: snapshot a.pt is missing (rerun the run))"
+    nested = Verdict("inconclusive", ("runs/x-s0: snapshot a.pt is missing (rerun the run)",))
     assert why(nested) == "runs/x-s0: snapshot a.pt is missing (rerun the run)"
-    assert why("inconclusive (shrunk profile `quick`)") == "shrunk profile `quick`"
-    lean = "inconclusive (only 2 seeds); the numbers lean: supported"
+    assert why(Verdict("inconclusive", ("only 2 seeds", "shrunk profile `quick`"))) == (
+        "only 2 seeds, shrunk profile `quick`"
+    )
+    lean = Verdict("inconclusive", ("only 2 seeds",), lean=Verdict("supported"))
     assert why(lean) == "(only 2 seeds); the numbers lean: supported"
-    assert why("inconclusive (a) and (b)") == "(a) and (b)"
+    parts = Verdict("not supported", parts=(("maze8", "not supported"),))
+    assert why(parts) == "maze8: not supported"
+    infeasible = Verdict("infeasible", lean=lean, infeasible=("under reading literal (x)",))
+    assert why(infeasible) == (
+        "under reading literal (x); inconclusive (only 2 seeds); the numbers lean: supported"
+    )
 
 
 def test_inline_markdown_is_escaped_then_marked_up():

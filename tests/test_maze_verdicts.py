@@ -99,7 +99,7 @@ def test_claim1_is_provisional_until_its_ten_declared_seeds(results):
     maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="eps-per-step")
     maze(results, "maze8", "base", [100, 101, 102, 103, 104], reading="eps-per-step")
     claim1 = report.assess(results)[0]
-    assert claim1.verdict == "supported"  # the rule is unchanged
+    assert str(claim1.verdict) == "supported"  # the rule is unchanged
     assert claim1.outcome.context.endswith(
         "provisional: 5 of the 10 seeds declared for its final verdict"
     )

@@ -15,6 +15,7 @@ from practicecli.results.stats import difference_ci
 from practicecli.specs.config import to_dict
 from practicecli.specs.profiles import resolve
 from practicecli.thesis import aggregate, claims, experiments, judging, report
+from practicecli.thesis.claims import Verdict
 from practicecli.thesis.judging import caveated, claim7_verdict, judge
 
 SEEDS = range(5)
@@ -257,7 +258,7 @@ def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_pat
         maze(results, "maze16", method, [switches + k for k in SEEDS], profile="quick")
     claim = next(c for c in report.CLAIMS if c.number == 4)
     out = report._compared_claim(results, claim, None, report.readings.get("careful"))
-    assert out.verdict == (
+    assert str(out.verdict) == (
         "inconclusive (shrunk profile `quick` for maze16); the numbers lean: supported"
     )
     assert out.context.startswith("profile paper for maze8, quick for maze16, reading careful")
@@ -274,14 +275,15 @@ def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_pat
     }
     # asked for one profile, the other panel's runs are missing, with the command to make them
     out = report._compared_claim(results, claim, "paper", report.readings.get("careful"))
-    assert out.verdict.startswith("inconclusive (runs missing: maze16/base, maze16/one-step, ")
+    assert out.verdict.runs_missing and out.verdict.category == "inconclusive"
+    assert str(out.verdict).startswith("inconclusive (runs missing: maze16/base, maze16/one-step, ")
     # under the reading judged: the command makes that reading's runs, not the default's
-    assert "`practice run fig5.10 --seeds 5 --profile paper --reading careful`" in out.verdict
+    assert "`practice run fig5.10 --seeds 5 --profile paper --reading careful`" in str(out.verdict)
     # a panel missing runs at its own profile: the command names that panel and profile
     for m in results.find_runs(resolve("maze16", "base", "quick", None, "careful")):
         shutil.rmtree(m.dir)
     out = report._compared_claim(results, claim, None, careful)
-    assert out.verdict == (
+    assert str(out.verdict) == (
         "inconclusive (runs missing: maze16/base; make them with "
         "`practice run fig5.10 --env maze16 --seeds 5 --profile quick --reading careful`)"
     )
@@ -392,55 +394,64 @@ def test_the_report_prints_every_rule(results):
 PAPER, QUICK = {"maze8": "paper"}, {"maze8": "quick"}
 
 
+def said(verdict, seeds, profiles, caveats=()):
+    """The words of a verdict caveated."""
+    return str(caveated(verdict, seeds, profiles, caveats))
+
+
+SUPPORTED, NOT, INCONCLUSIVE = (Verdict(c) for c in ("supported", "not supported", "inconclusive"))
+OVERLAP = Verdict("inconclusive", ("intervals overlap",))
+
+
 def test_a_paper_verdict_on_five_seeds_stands():
-    assert caveated("supported", {5}, PAPER) == "supported"
-    assert caveated("inconclusive (intervals overlap)", {5, 6}, PAPER) == (
-        "inconclusive (intervals overlap)"
-    )
+    assert caveated(SUPPORTED, {5}, PAPER) == SUPPORTED
+    assert said(OVERLAP, {5, 6}, PAPER) == "inconclusive (intervals overlap)"
 
 
 def test_few_seeds_or_a_shrunk_profile_make_it_inconclusive_and_say_which_way_it_leans():
-    assert caveated("supported", {2, 5}, PAPER) == (
-        "inconclusive (only 2 seeds); the numbers lean: supported"
-    )
-    assert caveated("not supported", {5}, QUICK) == (
+    got = caveated(SUPPORTED, {2, 5}, PAPER)
+    assert got == Verdict("inconclusive", ("only 2 seeds",), lean=SUPPORTED)
+    assert str(got) == "inconclusive (only 2 seeds); the numbers lean: supported"
+    assert said(NOT, {5}, QUICK) == (
         "inconclusive (shrunk profile `quick`); the numbers lean: not supported"
     )
 
 
 def test_an_inconclusive_verdict_gets_its_reasons_in_one_list():
-    assert caveated("inconclusive", {5}, QUICK) == "inconclusive (shrunk profile `quick`)"
-    assert caveated("inconclusive", {5}, PAPER) == "inconclusive"
-    assert caveated("inconclusive (intervals overlap)", {3}, QUICK) == (
+    assert said(INCONCLUSIVE, {5}, QUICK) == "inconclusive (shrunk profile `quick`)"
+    assert said(INCONCLUSIVE, {5}, PAPER) == "inconclusive"
+    assert said(OVERLAP, {3}, QUICK) == (
         "inconclusive (only 3 seeds, shrunk profile `quick`, intervals overlap)"
     )
-    both = "supported (8x8: comparable); inconclusive (16x16: intervals overlap)"
-    assert caveated(both, {5}, QUICK) == (
-        f"inconclusive (shrunk profile `quick`); the numbers lean: {both}"
-    )
+    missing = Verdict("inconclusive", ("runs missing: a; make them with `b`",), runs_missing=True)
+    got = caveated(missing, {3}, PAPER)
+    assert got.runs_missing and got.caveats == ("only 3 seeds", *missing.caveats)
 
 
 def test_panels_at_different_profiles_name_each_shrunk_one_with_its_environment():
     mixed = {"maze8": "paper", "maze16": "quick"}
-    assert caveated("supported", {5}, mixed) == (
+    assert said(SUPPORTED, {5}, mixed) == (
         "inconclusive (shrunk profile `quick` for maze16); the numbers lean: supported"
     )
     two = {"maze8": "smoke", "maze16": "quick"}
-    assert caveated("inconclusive (intervals overlap)", {5}, two) == (
+    assert said(OVERLAP, {5}, two) == (
         "inconclusive (shrunk profile `smoke` for maze8, shrunk profile `quick` for maze16, "
         "intervals overlap)"
     )
-    assert caveated("supported", {5}, {"maze8": "paper", "maze16": "paper"}) == "supported"
+    assert caveated(SUPPORTED, {5}, {"maze8": "paper", "maze16": "paper"}) == SUPPORTED
 
 
-def test_caveats_of_the_claim_itself_come_first():
-    partial = ["one of the two figures only"]
-    got = caveated("maze8: not supported (3% ...)", set(), QUICK, partial)
-    assert got == (
+def test_caveats_of_the_claim_itself_come_first_and_claim7_combines_its_figures():
+    got = judging.claim7_combined([("maze8", "not supported")], set(), QUICK)
+    assert str(got) == (
         "inconclusive (one of the two figures only, shrunk profile `quick`); "
-        "the numbers lean: maze8: not supported (3% ...)"
+        "the numbers lean: maze8: not supported"
     )
-    assert caveated("maze8: supported", set(), PAPER) == "maze8: supported"
+    assert got.category == "inconclusive" and got.lean.category == "not supported"
+    both = judging.claim7_combined([("maze8", "supported"), ("pong", "supported")], {5}, PAPER)
+    assert str(both) == "maze8: supported; pong: supported" and both.category == "supported"
+    split = judging.claim7_combined([("maze8", "supported"), ("pong", "not supported")], {5}, PAPER)
+    assert split.category == "not supported"  # combined as a claim's comparisons are
 
 
 def test_window_means_are_per_seed(results):
@@ -462,7 +473,9 @@ def test_a_value_never_reached_keeps_its_sign():
 
 
 def test_claim7_judged_on_one_figure_only_is_inconclusive():
-    one = judging.claim7_combined(["maze8: supported"], {5}, PAPER)
-    assert one == "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
-    both = ["maze8: supported", "breakout: supported"]
-    assert judging.claim7_combined(both, {5}, PAPER) == ("maze8: supported; breakout: supported")
+    one = judging.claim7_combined([("maze8", "supported")], {5}, PAPER)
+    assert str(one) == (
+        "inconclusive (one of the two figures only); the numbers lean: maze8: supported"
+    )
+    both = [("maze8", "supported"), ("breakout", "supported")]
+    assert str(judging.claim7_combined(both, {5}, PAPER)) == "maze8: supported; breakout: supported"

@@ -310,9 +310,7 @@ def _reason(c: report.ClaimResult) -> str:
     """The verdict's words after its category: the caveats, or what the numbers lean to;
     where the verdict is the bare category, the judged comparisons it came from (their
     numbers and intervals), not the run context."""
-    rest = c.verdict.removeprefix(c.category).strip(" ;")
-    if rest.startswith("(") and _closing(rest) == len(rest) - 1:  # one group: unwrap it
-        rest = rest[1:-1]
+    rest = c.verdict.reason()
     if rest:
         return rest
     judged = [
@@ -321,16 +319,6 @@ def _reason(c: report.ClaimResult) -> str:
         if d.rstrip().endswith("**")  # a comparison's line ends in its own verdict, in bold
     ]
     return "; ".join(judged) or (c.outcome.context or "")
-
-
-def _closing(text: str) -> int:
-    """Index of the parenthesis that closes the one opening ``text`` (-1 if none)."""
-    depth = 0
-    for i, ch in enumerate(text):
-        depth += {"(": 1, ")": -1}.get(ch, 0)
-        if depth == 0:
-            return i
-    return -1
 
 
 def _short(words: str, limit: int = 140) -> str:
@@ -366,5 +354,5 @@ def _claim_section(
         f"{metrics}<p><strong>Rule.</strong> {inline(c.rule)}</p>"
         f"<h3>Our numbers</h3><ul>{items or '<li>none</li>'}</ul>"
         f'<p class="verdict">{badge(c.category)} <strong>Verdict:</strong> '
-        f"{inline(c.verdict)}{context}</p>{figs}</section>"
+        f"{inline(str(c.verdict))}{context}</p>{figs}</section>"
     )

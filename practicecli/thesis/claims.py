@@ -161,13 +161,59 @@ THESIS_MAZE_NUMBERS = [
 # -- what the report says about a claim --------------------------------------------------
 
 
+CATEGORIES = ("supported", "not supported", "inconclusive", "infeasible")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A claim's verdict as data; ``str`` gives the report's words, and nothing reads a
+    verdict back out of them.
+
+    ``category`` is what the summary counts (``CATEGORIES``). An inconclusive verdict
+    has ``caveats``, the reasons it is inconclusive whatever the numbers say (too few
+    seeds, a shrunk profile, runs missing), and ``lean``, what the numbers said under
+    them. ``parts``: one verdict per environment (claim 7, one per figure judged), the
+    category their combination. ``infeasible``: why even the optimal policy cannot do
+    what the thesis says (each "under reading R (...)"), with the verdict of the
+    numbers as ``lean``."""
+
+    category: str
+    caveats: tuple[str, ...] = ()
+    lean: Verdict | None = None
+    parts: tuple[tuple[str, str], ...] = ()  # (environment, category)
+    infeasible: tuple[str, ...] = ()
+    runs_missing: bool = False  # inconclusive because the rule's runs are not in the store
+
+    def __str__(self) -> str:
+        if self.infeasible:
+            return "; ".join(f"infeasible {n}" for n in self.infeasible) + f"; {self.lean}"
+        if self.caveats:
+            head = f"inconclusive ({', '.join(self.caveats)})"
+            return head if self.lean is None else f"{head}; the numbers lean: {self.lean}"
+        if self.parts:
+            return "; ".join(f"{env}: {v}" for env, v in self.parts)
+        return self.category
+
+    def reason(self) -> str:
+        """The words after the category (the HTML table's why): the caveats, or what the
+        numbers lean to; '' for a bare category."""
+        if self.infeasible:
+            first, *rest = self.infeasible
+            return "; ".join([first, *(f"infeasible {n}" for n in rest)]) + f"; {self.lean}"
+        if self.caveats:
+            if self.lean is None:
+                return ", ".join(self.caveats)
+            return f"({', '.join(self.caveats)}); the numbers lean: {self.lean}"
+        return str(self) if self.parts else ""
+
+
 @dataclass
 class Outcome:
     """What the report says about one claim: the numbers (markdown bullets) and the
     verdict, with what it rests on (profile, reading, seeds)."""
 
     details: list[str]
-    verdict: str  # "supported", "inconclusive (only 2 seeds); the numbers lean: ...", ...
+    verdict: Verdict
     context: str = ""  # "profile paper, reading careful, 5 seeds per run"
 
     def lines(self) -> list[str]:
@@ -183,14 +229,10 @@ class ClaimResult:
     outcome: Outcome
 
     @property
-    def verdict(self) -> str:
+    def verdict(self) -> Verdict:
         return self.outcome.verdict
 
     @property
     def category(self) -> str:
         """supported, not supported, inconclusive or infeasible (the summary's column)."""
-        v = self.outcome.verdict
-        for word in ("infeasible", "not supported", "supported"):
-            if v.startswith(word):
-                return word
-        return "inconclusive"
+        return self.outcome.verdict.category

@@ -5,6 +5,7 @@ comparison in words. ``report`` applies them to the claims."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from practicecli.thesis.claims import (
     Comparison,
     Metric,
     Relation,
+    Verdict,
 )
 
 
@@ -169,16 +171,20 @@ def claim7_verdict(shares: np.ndarray) -> tuple[str, float, float]:
     return verdict, lo, hi
 
 
-def claim7_combined(verdicts: Sequence[str], seeds: set[int], profiles: Mapping[str, str]) -> str:
+def claim7_combined(
+    parts: Sequence[tuple[str, str]], seeds: set[int], profiles: Mapping[str, str]
+) -> Verdict:
     """Claim 7's verdict over its figures (fig6.1 maze, fig6.2 Atari): one verdict per
-    figure judged, made inconclusive where only one of the two could be judged."""
-    partial = ["one of the two figures only"] if len(verdicts) < 2 else []
-    return caveated("; ".join(verdicts), seeds, profiles, partial)
+    figure judged, (environment, category), combined as a claim's comparisons are; made
+    inconclusive where only one of the two could be judged."""
+    partial = ["one of the two figures only"] if len(parts) < 2 else []
+    combined = Verdict(combine([v for _, v in parts]), parts=tuple(parts))
+    return caveated(combined, seeds, profiles, partial)
 
 
 def caveated(
-    verdict: str, seeds: set[int], profiles: Mapping[str, str], caveats: Sequence[str] = ()
-) -> str:
+    verdict: Verdict, seeds: set[int], profiles: Mapping[str, str], caveats: Sequence[str] = ()
+) -> Verdict:
     """The verdict the numbers give, made inconclusive by too few seeds, a shrunk
     profile or the given ``caveats``, with every reason once: "inconclusive (shrunk
     profile `quick`, intervals overlap)", or "inconclusive (only 2 seeds); the numbers
@@ -195,8 +201,7 @@ def caveated(
         caveats.append(f"shrunk profile `{next(iter(shrunk.values()))}`")
     if not caveats:
         return verdict
-    if verdict == "inconclusive":  # nothing to lean on: the caveats are the reasons
-        return f"inconclusive ({', '.join(caveats)})"
-    if verdict.startswith("inconclusive (") and verdict.endswith(")") and ";" not in verdict:
-        return f"inconclusive ({', '.join(caveats)}, {verdict[len('inconclusive (') : -1]})"
-    return f"inconclusive ({', '.join(caveats)}); the numbers lean: {verdict}"
+    if verdict.category == "inconclusive" and not verdict.parts and not verdict.infeasible:
+        # nothing to lean on, or the same lean: one list of reasons, these first
+        return dataclasses.replace(verdict, caveats=(*caveats, *verdict.caveats))
+    return Verdict("inconclusive", caveats=tuple(caveats), lean=verdict)

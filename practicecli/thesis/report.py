@@ -40,6 +40,7 @@ from practicecli.thesis.claims import (
     Claim,
     ClaimResult,
     Outcome,
+    Verdict,
 )
 from practicecli.thesis.judging import (
     caveated,
@@ -66,10 +67,10 @@ def _fmt_first(episode: int | None) -> str:
     return "never (within the budget)" if episode is None else f"{episode} episodes"
 
 
-def _infeasible(claim: Claim, reading: Reading) -> str:
-    """'infeasible under reading R (...)' where even the optimal policy, acting under the
-    reading's ε at the paper budgets, reaches the threshold later than the thesis says
-    a method did; '' otherwise."""
+def _infeasible(claim: Claim, reading: Reading) -> tuple[str, ...]:
+    """'under reading R (...)', once per thesis number of the claim that even the optimal
+    policy, acting under the reading's ε at the paper budgets, reaches later than the
+    thesis says a method did (the verdict is then infeasible); () otherwise."""
     out = []
     for number, env, episodes, words in THESIS_MAZE_NUMBERS:
         if number != claim.number:
@@ -78,25 +79,23 @@ def _infeasible(claim: Claim, reading: Reading) -> str:
         reached = first.first_threshold_episode
         if reached is None or reached > episodes:
             out.append(
-                f"infeasible under reading {reading.name} (the thesis: {words}; the optimal "
+                f"under reading {reading.name} (the thesis: {words}; the optimal "
                 f"policy under this ε first reaches 0 after {_fmt_first(reached)})"
             )
-    return "; ".join(out)
+    return tuple(out)
 
 
 def feasible(reading: Reading) -> bool:
     """Whether every thesis maze number is reachable by the oracle under ``reading``."""
-    return all(not _infeasible(c, reading) for c in CLAIMS if c.number in (1, 4))
+    return all(not _infeasible(c, reading) for c in CLAIMS)
 
 
 def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> Outcome | None:
     if not fr.missing:
         return None
     which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
-    return Outcome(
-        [],
-        f"inconclusive (runs missing: {which}; make them with {analysis.missing_commands(fr)})",
-    )
+    why = f"runs missing: {which}; make them with {analysis.missing_commands(fr)}"
+    return Outcome([], Verdict("inconclusive", caveats=(why,), runs_missing=True))
 
 
 # -- the claims ----------------------------------------------------------------------------
@@ -144,10 +143,10 @@ def _compared_claim(
         levels = ", ".join(f"{m} {fmt(convergence_level(runs[(env, m)]))}" for m in methods)
         lines.append(f"- {env} convergence levels (the figure's dotted lines): {levels}")
     lines += _attribution_note(claim, results)
-    verdict = caveated(combine(verdicts), seeds, profiles)
+    verdict = caveated(Verdict(combine(verdicts)), seeds, profiles)
     infeasible = _infeasible(claim, reading)
     if infeasible:
-        verdict = f"{infeasible}; {verdict}"
+        verdict = Verdict("infeasible", lean=verdict, infeasible=infeasible)
     context = f"profile {prof}, reading {reading.name}, {_n_seeds(min(seeds))} per run"
     final = claim.final_seeds
     if final is not None and reading.name == readings.DEFAULT_READING:
@@ -213,7 +212,7 @@ def _activation_claim(
     from practicecli.thesis import similarity
 
     lines: list[str] = []
-    verdicts: list[str] = []
+    verdicts: list[tuple[str, str]] = []  # (environment, category), one per figure judged
     seeds: set[int] = set()
     profiles: dict[str, str] = {}
     for fid in claim.figure.split("+"):
@@ -249,9 +248,9 @@ def _activation_claim(
                 for k, v in first.cka.items()
             )
         )
-        verdicts.append(f"{panel.env}: {verdict}")
+        verdicts.append((panel.env, verdict))
     if not verdicts:
-        return Outcome(lines, "inconclusive", "no runs for either figure")
+        return Outcome(lines, Verdict("inconclusive"), "no runs for either figure")
     prof = analysis.profile_label(profiles)
     return Outcome(
         lines, claim7_combined(verdicts, seeds, profiles), f"profile {prof}, reading {reading.name}"
@@ -283,7 +282,7 @@ def assess(
         try:
             outcome = handler(results, claim, profile, r)
         except PracticeError as exc:
-            outcome = Outcome([], f"inconclusive ({exc})")
+            outcome = Outcome([], Verdict("inconclusive", caveats=(str(exc),)))
         out.append(ClaimResult(claim, words, rule, outcome))
     return out
 
@@ -299,8 +298,7 @@ def readings_with_runs(results: store.Store) -> list[Reading]:
 
 
 def _has_runs(cr: ClaimResult) -> bool:
-    missing = cr.verdict.startswith("inconclusive (runs missing")
-    return not missing and cr.outcome.context != "no runs for either figure"
+    return not cr.verdict.runs_missing and cr.outcome.context != "no runs for either figure"
 
 
 def verdicts_by_reading(
