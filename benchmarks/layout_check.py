@@ -179,7 +179,24 @@ def check(pkg: Path, architecture: Path) -> tuple[bool, list[str]]:
                  + ("".join(f"; {' <-> '.join(c)}" for c in found)))  # fmt: skip
     ok = not (long or engine or unlisted or unlayered or silent or upward or found)
     ok = ok and spelled == [STORE]
+    tests = pkg.parent / "tests"
+    if tests.is_dir():  # reported, not (yet) enforced: the tests' mirror of the package
+        untested = untested_modules(pkg, tests)
+        lines.append(
+            f"modules with no test module named after them or their folder: {len(untested)}"
+            + (": " + ", ".join(untested) if untested else "")
+        )
     return ok, lines
+
+
+def untested_modules(pkg: Path, tests: Path) -> list[str]:
+    """Modules with neither ``tests/test_<module>.py`` nor ``tests/test_<folder>.py``."""
+    have = {f.stem.removeprefix("test_") for f in tests.glob("test_*.py")}
+    return sorted(
+        f.relative_to(pkg).as_posix() for f in pkg.rglob("*.py")
+        if f.name not in ("__init__.py", "__main__.py") and f.parent.name != "data"
+        and f.stem not in have and f.parent.name not in have
+    )  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

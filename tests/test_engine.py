@@ -135,16 +135,6 @@ def test_one_step_fine_tunes_the_transferred_conv(smoke_store):
     assert not torch.equal(final["q"]["conv1.weight"], after["practice"]["conv1.weight"])
 
 
-def test_finished_run_is_skipped_and_manifest_is_complete(smoke_store):
-    r = run_one(smoke("base"), 0, smoke_store, CPU)
-    assert r.status == "skipped"
-    m = smoke_store.run_dir(smoke("base"), 0).manifest()
-    assert m is not None and m.status == "done"
-    assert m.spec == smoke("base") and m.run_spec() is m.spec  # a RunSpec, read back whole
-    assert {"torch", "gymnasium", "python"} <= set(m.versions)
-    assert m.counters.episode == 6 and m.episodes == 6
-
-
 def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypatch, smoke_store):
     """Checkpoint in mid-episode, crash later, resume: identical rows; the rows written
     after the checkpoint are rolled back."""

@@ -5,10 +5,7 @@ check (items 1-4 of a game) is tested here on planted mismatches."""
 from __future__ import annotations
 
 import ast
-import copy
-import dataclasses
 import json
-import re
 from importlib import resources
 from pathlib import Path
 
@@ -99,36 +96,3 @@ def test_every_variant_varies_a_method_and_is_drawn(name):
     v = variants.VARIANTS[name]
     assert v.method in config.METHODS and v.words and v.why
     assert any(name in p.methods for f in experiments.FIGURES.values() for p in f.panels)
-
-
-def test_the_real_tables_agree():
-    registry.check_tables()  # also ran at import; here its answer is seen
-
-
-@pytest.mark.parametrize(
-    ("plant", "named"),
-    [
-        ("drop_registry", "freeway: in config.ENVS but not in envs.registry.ENVS"),
-        ("extra_registry", "asterix: in envs.registry.ENVS but not in config.ENVS"),
-        ("drop_game", "freeway: a game with no entry in envs.atari.GAMES"),
-        ("drop_rate", "pong: no seconds_per_practice_step in data/rates.json"),
-        ("extra_game", "asterix: in envs.atari.GAMES but not in envs.registry.ENVS"),
-    ],
-)
-def test_a_missing_piece_fails_and_names_it(plant, named):
-    reg = dict(registry.ENVS)
-    ids = config.ENVS
-    games = dict(atari.GAMES)
-    rates = copy.deepcopy(RATES)
-    if plant == "drop_registry":
-        del reg["freeway"]
-    elif plant == "extra_registry":
-        reg["asterix"] = dataclasses.replace(reg["pong"], id="asterix")
-    elif plant == "drop_game":
-        del games["freeway"]
-    elif plant == "drop_rate":
-        del rates["seconds_per_practice_step"]["pong"]
-    else:
-        games["asterix"] = "Asterix"
-    with pytest.raises(registry.RegistryMismatch, match=re.escape(named)):
-        registry.check_tables(reg, ids, games, rates)

@@ -116,3 +116,14 @@ def test_the_script_exits_1_on_a_broken_rule(layout, copy, capsys):
     out = capsys.readouterr().out
     assert "agent.losses -> run.engine" in out
     assert "engine imported outside the runner and benchmarks: agent/losses.py" in out
+
+
+def test_modules_without_a_test_module_of_their_own_are_named(layout, tmp_path):
+    pkg, tests = tmp_path / "pkg", tmp_path / "tests"
+    for f in ("specs/profiles.py", "specs/paper.py", "run/runner.py", "errors.py"):
+        (pkg / f).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / f).write_text("")
+    tests.mkdir()
+    for t in ("test_profiles.py", "test_run.py"):  # one per module, one per folder
+        (tests / t).write_text("")
+    assert layout.untested_modules(pkg, tests) == ["errors.py", "specs/paper.py"]

@@ -49,3 +49,13 @@ def test_a_rule_says_what_it_does():
     assert Rule(divide=20).describe() == "the paper's value / 20"
     spec = paper_spec("pong", "base")
     assert Rule(divide=4).of(10, spec) == 2 and Rule(divide=4).of(10.0, spec) == 2.5
+
+
+def test_smaller_profiles_keep_the_networks_and_learning_rates():
+    paper, quick = (
+        flatten(resolve("maze8", "one-step", "paper")),
+        flatten(resolve("maze8", "one-step", "quick")),
+    )
+    for key in ("dqn.lr", "practice.lr", "dqn.batch_size", "dqn.gamma", "dqn.replay_capacity"):
+        assert paper[key] == quick[key]
+    assert quick["schedule.rl_budget"] < paper["schedule.rl_budget"]
