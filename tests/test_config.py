@@ -1,7 +1,5 @@
 from __future__ import annotations
 
-import pytest
-
 from practicecli.specs.config import config_hash, from_dict, to_dict
 from practicecli.specs.overrides import apply_overrides
 from practicecli.specs.profiles import resolve
@@ -28,21 +26,3 @@ def test_figures_share_runs():
     a = {s.config_hash for s in get_figure("fig5.5").specs("quick")}
     b = {s.config_hash for s in get_figure("fig5.10").specs("quick")}
     assert len(a) == 2 and a < b and len(b) == 6
-
-
-def test_the_decision_rule_picks_the_feasible_reading_where_base_learns_most():
-    from practicecli.specs.readings import choose_default
-
-    feasible = {"literal": False, "eps-per-step": True, "careful": True}
-    # More base seeds learn under careful: it wins although it is further from the text.
-    assert choose_default(feasible, {"literal": 8, "eps-per-step": 3, "careful": 5}) == "careful"
-    assert choose_default(feasible, {"eps-per-step": 6, "careful": 5}) == "eps-per-step"
-    # A tie goes to the reading with fewer overrides (eps-per-step: 2, careful: 6).
-    assert choose_default(feasible, {"eps-per-step": 4, "careful": 4}) == "eps-per-step"
-    # An infeasible reading never wins, however well base learns under it.
-    assert choose_default({"literal": False}, {"literal": 8}) == "literal"  # none feasible
-    assert choose_default({"literal": False, "careful": True}, {"literal": 8, "careful": 0}) == (
-        "careful"
-    )
-    with pytest.raises(ValueError, match="careful"):
-        choose_default(feasible, {"eps-per-step": 1})

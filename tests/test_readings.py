@@ -494,3 +494,21 @@ def test_the_study_decides_only_with_enough_seeds_and_by_the_declared_rule():
         "base seeds ending above 0 among the feasible readings: eps-per-step 3/8, careful 4/8"
     )
     assert decide({"literal": False}, {}, {}, 8)[0] == "literal"  # nothing feasible
+
+
+def test_the_decision_rule_picks_the_feasible_reading_where_base_learns_most():
+    from practicecli.specs.readings import choose_default
+
+    feasible = {"literal": False, "eps-per-step": True, "careful": True}
+    # More base seeds learn under careful: it wins although it is further from the text.
+    assert choose_default(feasible, {"literal": 8, "eps-per-step": 3, "careful": 5}) == "careful"
+    assert choose_default(feasible, {"eps-per-step": 6, "careful": 5}) == "eps-per-step"
+    # A tie goes to the reading with fewer overrides (eps-per-step: 2, careful: 6).
+    assert choose_default(feasible, {"eps-per-step": 4, "careful": 4}) == "eps-per-step"
+    # An infeasible reading never wins, however well base learns under it.
+    assert choose_default({"literal": False}, {"literal": 8}) == "literal"  # none feasible
+    assert choose_default({"literal": False, "careful": True}, {"literal": 8, "careful": 0}) == (
+        "careful"
+    )
+    with pytest.raises(ValueError, match="careful"):
+        choose_default(feasible, {"eps-per-step": 1})
