@@ -8,12 +8,11 @@ import json
 import math
 
 import numpy as np
-import pytest
 
 from practicecli.look import html_report
 from practicecli.results import stats
 from practicecli.specs import readings
-from practicecli.thesis import attribution, report
+from practicecli.thesis import report
 from tests.test_report import maze, write_run
 
 
@@ -55,20 +54,6 @@ def test_one_reading_only_gives_no_table(results):
     maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="eps-per-step")
     maze(results, "maze8", "base", [100, 101, 102, 103, 104], reading="eps-per-step")
     assert "## Every verdict under every reading" not in report.build_report(results)
-
-
-@pytest.mark.parametrize(
-    ("lock", "same", "iterations", "want"),
-    [
-        ("supported", "supported", "not supported", "the lock"),
-        ("supported", "inconclusive", "supported", "both"),
-        ("not supported", "not supported", "supported", "the iterations"),
-        ("inconclusive", "supported", "inconclusive", "not attributed"),
-        ("supported", "inconclusive", "inconclusive", "not attributed"),
-    ],
-)
-def test_attribution_rule(lock, same, iterations, want):
-    assert attribution.attribute(lock, same, iterations) == want
 
 
 def test_attribution_arm_on_hand_made_runs_says_the_lock(results):

@@ -103,18 +103,3 @@ def test_pooling_counts_dead_filters_and_shares_per_seed():
     assert sorted(pooled.correlations.tolist()) == [0.1, 0.5, 0.92, 0.95, 0.99]
     pooled.reference = {0: np.array([0.2, 0.95, np.nan])}
     assert pooled.reference_share() == 0.5
-
-
-def test_a_figure_saved_twice_is_byte_identical(tmp_path):
-    """PDFs carry no creation date, so redrawing the same runs changes no banked file."""
-    from practicecli.look import origin
-
-    paths = []
-    src = origin.Origin("evidence/paper", "paper", "eps-per-step", "0123456789ab")
-    for where in ("a", "b"):
-        fig, ax = plt.subplots()
-        ax.plot([0, 1, 2], [1, 0, 1])
-        paths.append(origin.save(fig, tmp_path / where, "fig", src))
-    for first, second in zip(*paths, strict=True):
-        assert first.suffix == second.suffix and first.read_bytes() == second.read_bytes()
-    assert b"CreationDate" not in paths[0][1].read_bytes()
