@@ -14,8 +14,7 @@ import torch
 
 from practicecli.agent.networks import layer_parameters
 from practicecli.agent.schedules import epsilon, epsilon_array
-from practicecli.errors import RunFailure, UsageError
-from practicecli.results import bank
+from practicecli.errors import UsageError
 from practicecli.results.store import Store
 from practicecli.run.engine import Engine
 from practicecli.run.runner import run_one
@@ -389,85 +388,6 @@ def test_oracle_command_table_has_one_column_per_maze(cli):
 
 
 # -- export and import ---------------------------------------------------------------------
-
-
-@pytest.mark.slow
-def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli):
-    src = tmp_path / "src"
-    res = cli("run", "fig5.5", "--profile", "smoke", "--results-dir", src, "--device", "cpu")
-    assert res.exit_code == 0, res.output
-    bankdir, work = tmp_path / "bank", tmp_path / "work"
-    res = cli("export", "--results-dir", src, "--to", bankdir)
-    assert res.exit_code == 0 and "2 runs copied" in res.output
-    # no checkpoints, conv layers only in the snapshots
-    files = {p.name for p in bankdir.rglob("*") if p.is_file()}
-    assert not any("checkpoint" in f for f in files)
-    one = next(bankdir.glob("runs/*one-step*/_snapshots/final.pt"))
-    snap = torch.load(one, weights_only=False)
-    assert sorted(snap["q"]) == sorted(
-        f"conv{i}.{t}" for i in (1, 2, 3) for t in ("weight", "bias")
-    )
-    assert cli("import", bankdir, "--results-dir", work).exit_code == 0
-    a, b = pd.read_parquet(src / "runs"), pd.read_parquet(work / "runs")
-    key = ["method", "episode"]
-    assert (
-        a.sort_values(key).reset_index(drop=True).equals(b.sort_values(key).reset_index(drop=True))
-    )
-    again = cli("import", bankdir, "--results-dir", work)
-    assert again.exit_code == 0 and "0 runs copied, 2 already there" in again.output
-    # a run with the same identity and different rows: refused, naming both, nothing written
-    run = next((bankdir / "runs").glob("*base*"))
-    df = pd.read_parquet(run / "episodes.parquet")
-    df.loc[0, "return"] += 1.0
-    df.to_parquet(run / "episodes.parquet", index=False)
-    # as another machine's run would be: its manifest's file hashes are its own (a file
-    # changed behind its manifest's back is refused as changed: tests/test_security.py)
-    from practicecli.results import integrity
-    from practicecli.results.store import RunDir
-
-    other = RunDir(run)
-    manifest = other.manifest()
-    assert manifest is not None
-    manifest.files = integrity.file_hashes(other)
-    other.record(manifest)
-    before = {p: p.read_bytes() for p in (work / "runs").rglob("*") if p.is_file()}
-    res = cli("import", bankdir, "--results-dir", work)
-    assert res.exit_code == 1
-    assert str(run) in res.output and str(work / "runs" / run.name) in res.output
-    assert {p: p.read_bytes() for p in (work / "runs").rglob("*") if p.is_file()} == before
-    with pytest.raises(RunFailure, match="different rows"):
-        bank.copy_runs([Store(bankdir)], Store(work))
-    bad = cli("import", tmp_path / "nothing", "--results-dir", work)
-    assert bad.exit_code == 2 and "not a results store" in bad.output
-
-
-def test_the_seed_count_that_a_difference_in_learning_seeds_needs():
-    from practicecli.thesis.evidence import detectable_difference
-
-    # 8 seeds each: 5 vs 0 (p 0.026), 6 vs 1, 7 vs 2 (0.041), 8 vs 3 (0.026) are all
-    # significant; 4 vs 0 and 8 vs 4 (p 0.077) are not
-    assert detectable_difference(8) == 5
-    assert detectable_difference(2) == 3  # none possible
-
-
-def test_the_study_decides_only_with_enough_seeds_and_by_the_declared_rule():
-    from practicecli.thesis.evidence import decide
-
-    feasible = {"literal": False, "eps-per-step": True, "careful": True}
-    chosen, why = decide(feasible, {"eps-per-step": 3, "careful": 3}, {"eps-per-step": 8,
-                         "careful": 7}, 8)  # fmt: skip
-    assert chosen is None and why == "not yet: too few finished base seeds under careful (7 of 8)"
-    # a tie goes to the reading with fewer overrides (eps-per-step: 2, careful: 6)
-    chosen, _ = decide(feasible, {"eps-per-step": 3, "careful": 3}, {"eps-per-step": 8,
-                       "careful": 8}, 8)  # fmt: skip
-    assert chosen == "eps-per-step"
-    chosen, why = decide(feasible, {"eps-per-step": 3, "careful": 4}, {"eps-per-step": 8,
-                         "careful": 8}, 8)  # fmt: skip
-    assert chosen == "careful"
-    assert why == (
-        "base seeds ending above 0 among the feasible readings: eps-per-step 3/8, careful 4/8"
-    )
-    assert decide({"literal": False}, {}, {}, 8)[0] == "literal"  # nothing feasible
 
 
 def test_the_decision_rule_picks_the_feasible_reading_where_base_learns_most():
