@@ -1,0 +1,90 @@
+"""A figure id drawn into files: faint per-seed lines under each method, and a figure that
+says where it came from and is not replaced from another store."""
+
+from __future__ import annotations
+
+from typer.testing import CliRunner
+
+from practicecli.cli import app
+
+runner = CliRunner()
+
+
+def invoke(*args, env=None):
+    return runner.invoke(app, [str(a) for a in args], env=env)
+
+
+def test_seed_lines_are_drawn_faintly_under_each_method():
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from practicecli.look import plots
+
+    x = np.arange(3.0)
+    seeds = np.array([[0.0, 1, 2], [2, 2, 2]])
+    curve = (seeds.mean(0), seeds.min(0), seeds.max(0))
+    fig, ax = plt.subplots()
+    plots.plot_curves(ax, x, {"base": curve}, xlabel="", ylabel="", seed_lines={"base": seeds})
+    faint = [ln for ln in ax.lines if ln.get_alpha() is not None and ln.get_alpha() < 0.5]
+    assert [list(ln.get_ydata()) for ln in faint] == [[0, 1, 2], [2, 2, 2]]
+    (agg,) = [ln for ln in ax.lines if ln.get_label().startswith("Base DQN")]
+    assert agg.get_zorder() > faint[0].get_zorder()  # the aggregate on top
+    plt.close(fig)
+
+
+def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
+    tmp_path, copy_smoke_runs
+):
+    """Item 7: store, profile, reading and commit in the PNG's and PDF's metadata and in
+    the sidecar .md; a draw from another store into the same name is refused (exit 2, one
+    line, nothing changed) unless --replace; another look gets its own name (item 9)."""
+    import hashlib
+
+    from PIL import Image
+
+    from practicecli.results import provenance
+
+    for name in ("A", "B"):
+        copy_smoke_runs(tmp_path / name, ("base", "one-step"), (0, 1))
+    figs = tmp_path / "F"
+    r = invoke("plot", "fig5.5", "--results-dir", tmp_path / "A", "--figures-dir", figs)
+    assert r.exit_code == 0, r.output
+    commit = (provenance.git_commit() or "")[:12]
+    side = (figs / "fig5.5.md").read_text()
+    for row in (f"| store | {tmp_path / 'A'} |", "| profile | smoke |",
+                "| reading | eps-per-step |", "| seeds | maze8/base 2, maze8/one-step 2 |",
+                "| aggregate | mean over seeds with its 95% bootstrap band |"):  # fmt: skip
+        assert row in side, side
+    assert commit and f"| commit | {commit} |" in side
+    text = Image.open(figs / "fig5.5.png").text
+    assert (
+        f"store {tmp_path / 'A'}; profile smoke; reading eps-per-step; commit {commit}"
+        in (text["Description"])
+    )
+    assert b"profile smoke" in (figs / "fig5.5.pdf").read_bytes()
+
+    def prints():
+        return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in figs.iterdir()}
+
+    before = prints()
+    r = invoke("plot", "fig5.5", "--results-dir", tmp_path / "B", "--figures-dir", figs)
+    assert r.exit_code == 2
+    assert r.output.strip() == (
+        f"error: {figs / 'fig5.5.png'}: drawn from {tmp_path / 'A'} (profile smoke); this one "
+        f"is from {tmp_path / 'B'} (profile smoke): pass --replace to replace it, or choose "
+        "another --figures-dir"
+    )
+    assert prints() == before
+    r = invoke("plot", "fig5.5", "--results-dir", tmp_path / "B", "--figures-dir", figs,
+               "--seed-lines", "--estimator", "iqm")  # fmt: skip
+    assert r.exit_code == 0, r.output  # another look, another name: nothing replaced
+    assert (figs / "fig5.5-iqm-seeds.png").exists() and prints().items() >= before.items()
+    assert "interquartile mean over seeds with its 95% bootstrap band; a faint line per seed" \
+        in (figs / "fig5.5-iqm-seeds.md").read_text()  # fmt: skip
+    r = invoke("plot", "fig5.5", "--results-dir", tmp_path / "B", "--figures-dir", figs,
+               "--replace")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert f"| store | {tmp_path / 'B'} |" in (figs / "fig5.5.md").read_text()
+    bad = invoke("plot", "fig5.5", "--estimator", "mode", "--results-dir", tmp_path / "B")
+    assert bad.exit_code == 2
+    assert "--estimator mode: unknown (valid: mean, median, iqm)" in bad.output
