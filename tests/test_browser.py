@@ -17,8 +17,8 @@ from practicecli.thesis import report
 
 @pytest.mark.slow
 def test_the_page_renders_in_a_headless_browser_with_the_verdicts_on_the_first_screen(
-    claim1_store,
-    tmp_path,  # noqa: F811 (the fixture imported above)
+    claim1_store,  # noqa: F811 (the fixture imported above)
+    tmp_path,
 ):
     page = tmp_path / "report.html"
     files.write_text(page, html_report.render(claim1_store, reading=report.readings.get("careful")))

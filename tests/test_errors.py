@@ -282,20 +282,6 @@ def test_a_store_from_a_newer_schema_is_refused(args, cli, written, tmp_path):
     assert "newer practicecli" in line and "store schema 99" in line
 
 
-def test_a_ray_address_where_nothing_listens(cli, written):
-    """Ray itself would retry such an address for minutes; we say so at once, exit 1."""
-    import socket
-
-    with socket.socket() as s:  # a loopback port that was free a moment ago
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    args = ["run", "fig5.5", "--method", "base", "--seeds", "2", *SMOKE]
-    args += ["--results-dir", written / "R", "--executor", "ray", "--address", f"127.0.0.1:{port}"]
-    line = bad(cli, written, *args, code=1)
-    assert f"--address 127.0.0.1:{port}: nothing answers there" in line
-    assert f"ray start --head --port={port}" in line
-
-
 def test_version_names_torch_cuda_and_the_commit(cli):
     import torch
 

@@ -1,0 +1,28 @@
+"""What a manifest records of where and when a run ran."""
+
+from __future__ import annotations
+
+import re
+
+from practicecli.results import provenance
+
+
+def test_a_cpu_is_described_by_its_model_and_the_flags_that_change_kernel_speed():
+    flags = frozenset({"avx2", "avx512f", "amx_tile", "sse4_2"})
+    assert provenance.describe_cpu("Intel Xeon", flags) == "Intel Xeon (AVX2, AVX-512, AMX)"
+    assert provenance.describe_cpu("Old CPU", frozenset({"sse2"})) == "Old CPU"
+    model, _ = provenance.cpu_info()
+    assert provenance.cpu().startswith(model)
+
+
+def test_sessions_split_a_runs_wall_time_by_process():
+    s1 = {"cpu": "A", "wall_s_before": 0.0}
+    s2 = {"cpu": "B", "wall_s_before": 100.0}
+    out = provenance.sessions_with_wall([s1, s2], 250.0)
+    assert [s["wall_s"] for s in out] == [100.0, 150.0]
+    assert provenance.sessions_with_wall([], 5.0) == []
+    s = provenance.session(12.3456)
+    assert s["wall_s_before"] == 12.346 and re.fullmatch(
+        r"\d{4}-\d\d-\d\dT[\d:]{8}[+-]\d{4}", s["started"]
+    )
+    assert {"torch", "gymnasium", "python"} <= set(provenance.versions())
