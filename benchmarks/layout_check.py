@@ -12,7 +12,9 @@
 - no module over 450 lines;
 - ``run/engine.py`` imported only by the runner (which the executors call) and the
   benchmarks;
-- a run directory's file names spelled in one module (``results/store.py``).
+- a run directory's file names spelled in one module (``results/store.py``);
+- the tests mirror the package: every module has ``tests/test_<module>.py`` or
+  ``tests/test_<folder>.py``.
 
 Prints each rule with what breaks it; exit 1 if any does.
 """
@@ -180,12 +182,13 @@ def check(pkg: Path, architecture: Path) -> tuple[bool, list[str]]:
     ok = not (long or engine or unlisted or unlayered or silent or upward or found)
     ok = ok and spelled == [STORE]
     tests = pkg.parent / "tests"
-    if tests.is_dir():  # reported, not (yet) enforced: the tests' mirror of the package
+    if tests.is_dir():  # the tests mirror the package
         untested = untested_modules(pkg, tests)
         lines.append(
             f"modules with no test module named after them or their folder: {len(untested)}"
             + (": " + ", ".join(untested) if untested else "")
         )
+        ok = ok and not untested
     return ok, lines
 
 

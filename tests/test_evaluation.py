@@ -1,5 +1,5 @@
-"""The greedy evaluations: periodic ones every few episodes and the final one, on a second
-environment, never in the replay, apart from training."""
+"""The greedy evaluations: every few episodes on a second environment, never in the
+replay, apart from training (the final evaluation: tests/test_atari100k.py)."""
 
 from __future__ import annotations
 
