@@ -6,9 +6,7 @@
 # Atari runs at the quick profile (100k agent steps), claim 2's first, then the
 # sensitivity arm, then fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
 # resume from their checkpoints; a run the other lane holds is skipped. Stop a lane with
-# SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL;
-# SIGSTOP/SIGCONT pauses one in memory, but its run's wall clock (and so its recorded
-# rates) keeps counting the pause: use it only for minutes.
+# SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL.
 #
 # Usage, with the project's virtualenv active:
 #   bash benchmarks/lanes.sh a|b STORE CODE LOG
