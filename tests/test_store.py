@@ -100,6 +100,28 @@ def test_an_old_manifest_reads_as_literal_and_a_truncated_one_is_corrupt(tmp_pat
         d.manifest()
 
 
+def test_a_spec_is_built_once_per_text_and_a_changed_or_broken_one_is_read_anew(tmp_path):
+    """A report reads every manifest once per run key: the same spec text gives the same
+    (frozen) spec object, a changed text its own spec, and a spec this version cannot
+    build stays a corrupt manifest on every read."""
+    from practicecli.specs.config import to_dict
+
+    spec = resolve("maze8", "one-step", "smoke")
+    base = {"run_id": "r", "env": "maze8", "method": "one-step", "config_hash": "h",
+            "seed": 0, "status": "done", "spec": to_dict(spec)}  # fmt: skip
+    a, b = store.Manifest.from_json(base), store.Manifest.from_json(json.loads(json.dumps(base)))
+    assert a.spec == spec and a.spec is b.spec
+    changed = json.loads(json.dumps(base))
+    changed["spec"]["dqn"]["lr"] = 0.5
+    c = store.Manifest.from_json(changed)
+    assert c.spec is not None and c.spec.dqn.lr == 0.5 and a.spec.dqn.lr == spec.dqn.lr
+    broken = json.loads(json.dumps(base))
+    broken["spec"]["env"] = 5  # not a table
+    for _ in range(2):
+        with pytest.raises(RunFailure, match=r"corrupt manifest \(its spec: "):
+            store.Manifest.from_json(broken, tmp_path)
+
+
 # -- where a run ran ------------------------------------------------------------------------
 
 

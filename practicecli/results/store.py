@@ -20,6 +20,7 @@ every run. ``RunDir`` owns every path of a run and every read and write of its f
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import socket
@@ -60,10 +61,17 @@ def _spec_of(obj: Any, where: Path | None) -> RunSpec | None:
     if not obj:
         return None
     try:
-        return from_dict(obj)
+        return _spec_from_json(json.dumps(obj, sort_keys=True))
     except (TypeError, ValueError, AttributeError) as exc:
         where_ = f"{where / MANIFEST}" if where is not None else "manifest"
         raise RunFailure(f"{where_}: corrupt manifest (its spec: {exc})") from exc
+
+
+@functools.lru_cache(maxsize=4096)
+def _spec_from_json(blob: str) -> RunSpec:
+    """A spec built once per distinct text: a report reads every manifest of a store once
+    per run key, and a spec is frozen, so one object serves every read of the same text."""
+    return from_dict(json.loads(blob))
 
 
 @dataclass

@@ -291,11 +291,18 @@ def config_hash(spec: RunSpec) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 
+@functools.cache
+def field_types(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints(cls)``, resolved once per class (do not mutate the dict):
+    resolving the string annotations was nine tenths of reading a manifest."""
+    return typing.get_type_hints(cls)
+
+
 def from_dict(d: dict[str, Any]) -> RunSpec:
     """Rebuild a spec from ``to_dict`` output (a manifest)."""
 
     def build(cls: Any, values: dict[str, Any]) -> Any:
-        hints = typing.get_type_hints(cls)
+        hints = field_types(cls)
         kwargs = {}
         for f in dataclasses.fields(cls):
             if f.name not in values:

@@ -9,12 +9,18 @@ import typing
 from typing import Any, Literal, get_args, get_origin
 
 from practicecli.errors import UsageError, did_you_mean
-from practicecli.specs.config import IDENTITY_KEYS, LAYERS, RunSpec, flatten, validate
+from practicecli.specs.config import (
+    IDENTITY_KEYS,
+    LAYERS,
+    RunSpec,
+    field_types,
+    flatten,
+    validate,
+)
 
 
 def _field_type(cls: Any, path: list[str]) -> Any:
-    hints = typing.get_type_hints(cls)
-    t = hints[path[0]]
+    t = field_types(cls)[path[0]]
     if len(path) == 1:
         return t
     return _field_type(t, path[1:])
