@@ -47,33 +47,20 @@ def cli():
 
 @pytest.fixture(scope="session")
 def smoke_store(tmp_path_factory):
-    """maze8 at the smoke profile, made once per test session: seeds 0 and 1 of base and
+    """maze8 at the smoke profile, made once in this process: seeds 0 and 1 of base and
     one-step (fig5.5's methods: the CLI's compare, plot and report tests read them) and
     seed 0 of iterative and shared. Tests that only read finished runs share it; a test
-    that writes into a store copies runs out of it first (``copy_smoke_runs``). Under
-    pytest-xdist the workers share it (in the directory above their own temporary
-    directories): each starts with a run of its own, skips a run another holds (the
-    store's run locks), then waits for what is left."""
-    from filelock import FileLock
-
+    that writes into a store copies runs out of it first (``copy_smoke_runs``)."""
     from practicecli.results.store import Store
     from practicecli.run.runner import run_one
     from practicecli.specs.profiles import resolve
 
-    shared, worker = tmp_path_factory.getbasetemp(), os.environ.get("PYTEST_XDIST_WORKER")
-    if worker:
-        shared = shared.parent  # the session's, above each worker's own
-    store = Store(shared / "smoke-store")
-    with FileLock(str(shared / "smoke-store.lock")):
-        store.ensure_writable()
-    runs = [("base", 0), ("base", 1), ("one-step", 0), ("one-step", 1), ("iterative", 0),
-            ("shared", 0)]  # fmt: skip
-    n = int(worker.removeprefix("gw")) if worker else 0
-    runs = runs[n % len(runs) :] + runs[: n % len(runs)]
-    for wait in (False, True):
-        for method, seed in runs:
-            spec = resolve("maze8", method, "smoke")
-            run_one(spec, seed, store, torch.device("cpu"), wait=wait)
+    store = Store(tmp_path_factory.mktemp("smoke-store"))
+    store.ensure_writable()
+    for method, seeds in (("base", (0, 1)), ("one-step", (0, 1)), ("iterative", (0,)),
+                          ("shared", (0,))):  # fmt: skip
+        for seed in seeds:
+            run_one(resolve("maze8", method, "smoke"), seed, store, torch.device("cpu"))
     return store
 
 
