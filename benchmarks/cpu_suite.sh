@@ -16,6 +16,8 @@ for env in breakout maze8; do
 done > "$out/update.jsonl"
 practice bench practice --env maze8 --env maze16 --env pong --env breakout --env freeway \
   --device "$dev" --steps 5 --rounds 3 --json > "$out/practice.json"
+python benchmarks/practice_parts.py --env maze16 --env breakout --threads 1 --threads 2 \
+  --out "$out/practice_parts.jsonl" > /dev/null
 for precision in fp32 bf16; do
   practice bench throughput --env maze8 --steps 3000 --device "$dev" --precision "$precision" --json
 done > "$out/throughput_maze8.jsonl"

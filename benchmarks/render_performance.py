@@ -127,6 +127,49 @@ def render() -> str:
                 ),
             )
         )
+    pp = _rows(OUT / "practice_parts.jsonl")
+    if pp:
+        rows = []
+        for r in pp:
+            ms, prod, gf = r["ms"], r["head_products_ms"], r["head_products_gflops"]
+            rows.append(
+                [
+                    r["env"],
+                    r["torch_threads"],
+                    r["ms_total"],
+                    ms["forward"],
+                    ms["backward"],
+                    ms["adam"],
+                    " / ".join(f"{prod[k]:.0f}" for k in prod),
+                    " / ".join(f"{gf[k]:.0f}" for k in gf),
+                    r["gemm_gflops"],
+                    r["adam_gb_per_s"],
+                    r["copy_gb_per_s"],
+                ]
+            )
+        parts.append(
+            _section(
+                "Where a practice update's time goes (against the arithmetic's limits)",
+                "python benchmarks/practice_parts.py --env E --threads T",
+                pp[0].get("machine"),
+                _table(
+                    [
+                        "env",
+                        "threads",
+                        "ms per update",
+                        "forward + loss ms",
+                        "backward ms",
+                        "Adam ms",
+                        "head products ms (fwd / grad in / grad W)",
+                        "their GFLOP/s",
+                        "square GEMM GFLOP/s",
+                        "Adam GB/s",
+                        "copy GB/s",
+                    ],
+                    rows,
+                ),
+            )
+        )
     thr = _rows(OUT / "throughput_maze8.jsonl")
     if thr:
         rows = [
