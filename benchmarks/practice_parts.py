@@ -110,6 +110,9 @@ def parts(env_id: str, steps: int) -> dict[str, Any]:
         h = torch.rand(bs, 512)
         d = head.weight.shape[1]
         prods = {"forward W[a] h^T": 0.0, "input grad g W[a]": 0.0, "weight grad g^T h": 0.0}
+        # the forward written the other way (h W[a]^T): faster here, but is it bitwise
+        # the engine's? (if not, taking it would change rows)
+        other_ms, other_diff = 0.0, 0.0
         flops = 0
         for a in torch.unique(actions).tolist():
             idx = (actions == a).nonzero(as_tuple=True)[0]
@@ -123,6 +126,10 @@ def parts(env_id: str, steps: int) -> dict[str, Any]:
             prods["weight grad g^T h"] += _median_ms(
                 lambda g=g, hi=hi, out=out: torch.mm(g.t(), hi, out=out), 3
             )
+            other_ms += _median_ms(lambda w=w, b=b, hi=hi: torch.addmm(b, hi, w.t()), 3)
+            mine = torch.addmm(b[:, None], w, hi.t()).t()
+            other = torch.addmm(b, hi, w.t())
+            other_diff = max(other_diff, float((mine - other).abs().max()))
             flops += 2 * len(idx) * 512 * d
         lim = limits(head_params)
         shape = tuple(learner.tensors.nchw_u8(batch.obs).shape[1:])
@@ -146,6 +153,8 @@ def parts(env_id: str, steps: int) -> dict[str, Any]:
             "updates_per_s": round(1000 / sum(ms.values()), 3),
             "head_products_ms": {k: round(v, 1) for k, v in prods.items()},
             "head_products_gflops": {k: round(flops / v / 1e6, 1) for k, v in prods.items()},
+            "forward_other_way_ms": round(other_ms, 1),
+            "forward_other_way_max_diff": other_diff,
             "adam_gb_per_s": round(adam_gb_s, 1),
             **lim,
             "steps": steps,
