@@ -325,3 +325,22 @@ def test_show_sources_names_the_step_that_set_each_value():
     assert where["dqn.epsilon.clock"] == "reading eps-per-step"  # the default reading
     assert where["dqn.lr"] == "--set"
     assert where["schedule.lock_after_transfer"] == "variant one-step-locked"
+
+
+@pytest.mark.parametrize("args", [["--help"], ["list"], ["status", "--results-dir", "R"]])
+def test_commands_that_train_nothing_start_without_importing_torch(args, tmp_path):
+    """torch's import is most of a second's startup on its own: `practice --help`,
+    `list` and `status` answer without it (only running, benchmarking and loading
+    snapshots need it)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys\nfrom practicecli.cli import main\n"
+        f"sys.argv = ['practice', *{args!r}]\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\nelse:\n    code = 0\n"
+        "print('exit', code, 'torch', 'torch' in sys.modules)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=120)  # fmt: skip
+    assert r.stdout.strip().splitlines()[-1] == "exit 0 torch False", r.stdout + r.stderr

@@ -249,7 +249,7 @@ def test_a_finished_run_records_its_own_rates_by_hand(tmp_path):
     """Item 3: seconds per unit from the run's own phase clocks. maze8 one-step smoke:
     200 collected transitions, 40 practice updates (docs/methods.md's smoke budgets)."""
     from practicecli.run import costs
-    from practicecli.run.records import measured_rates
+    from practicecli.run.costs import measured_rates
 
     m, spec = _manifest(tmp_path, env_step=400,
                         phase_wall_s={"train": 20.0, "practice": 8.0, "collect": 0.5})  # fmt: skip

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 from practicecli.results import files, store
-from practicecli.run.records import measured_rates
 from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import Collect, Practice, Train, build_schedule, size
 
@@ -353,4 +352,31 @@ def store_rates(results: store.Store, machine: str) -> dict[str, dict[str, Any]]
             "source": f"median of {len(values)} finished run{'s' if len(values) > 1 else ''} "
             f"in {results.root}",
         }
+    return out
+
+
+def measured_rates(m: store.Manifest) -> dict[str, Any]:
+    """What a run's own clock says it cost per unit, by phase kind: seconds per RL env
+    step (Atari: steps before learning starts count 1/20, as in the estimate), per
+    practice gradient step and per collected transition; with the torch threads and
+    the CPU it ran on. {} where a run has no phase times."""
+    wall, spec = m.counters.phase_wall_s, m.spec
+    if not wall or spec is None:
+        return {}
+    phases = build_schedule(spec)
+    practice_steps = sum(p.grad_steps for p in phases if isinstance(p, Practice))
+    collect_steps = sum(p.transitions for p in phases if isinstance(p, Collect))
+    out: dict[str, Any] = {}
+    steps = m.counters.env_step
+    if wall.get("train") and steps:
+        atari = spec.schedule.budget_unit != "episodes"
+        starts = min(spec.dqn.learning_starts, steps) if atari else 0
+        out["seconds_per_env_step"] = round(wall["train"] / (steps - starts + starts / 20), 6)
+    if wall.get("practice") and practice_steps:
+        out["seconds_per_practice_step"] = round(wall["practice"] / practice_steps, 6)
+    if wall.get("collect") and collect_steps:
+        out["seconds_per_collect_step"] = round(wall["collect"] / collect_steps, 7)
+    if out:
+        out["torch_threads"] = m.threads
+        out["cpus"] = m.cpus()
     return out

@@ -17,9 +17,7 @@ import torch
 from practicecli.errors import Diverged
 from practicecli.results import tblog
 from practicecli.results.rows import Counters, EpisodeRow, StepRow
-from practicecli.results.store import Manifest
 from practicecli.specs.config import RunSpec
-from practicecli.specs.methods import Collect, Practice, build_schedule
 
 
 @dataclass
@@ -126,30 +124,3 @@ class RunRecords:
         if self.scalars is not None:
             self.scalars.close()
             self.scalars = None
-
-
-def measured_rates(m: Manifest) -> dict[str, Any]:
-    """What a run's own clock says it cost per unit, by phase kind: seconds per RL env
-    step (Atari: steps before learning starts count 1/20, as in the estimate), per
-    practice gradient step and per collected transition; with the torch threads and
-    the CPU it ran on. {} where a run has no phase times."""
-    wall, spec = m.counters.phase_wall_s, m.spec
-    if not wall or spec is None:
-        return {}
-    phases = build_schedule(spec)
-    practice_steps = sum(p.grad_steps for p in phases if isinstance(p, Practice))
-    collect_steps = sum(p.transitions for p in phases if isinstance(p, Collect))
-    out: dict[str, Any] = {}
-    steps = m.counters.env_step
-    if wall.get("train") and steps:
-        atari = spec.schedule.budget_unit != "episodes"
-        starts = min(spec.dqn.learning_starts, steps) if atari else 0
-        out["seconds_per_env_step"] = round(wall["train"] / (steps - starts + starts / 20), 6)
-    if wall.get("practice") and practice_steps:
-        out["seconds_per_practice_step"] = round(wall["practice"] / practice_steps, 6)
-    if wall.get("collect") and collect_steps:
-        out["seconds_per_collect_step"] = round(wall["collect"] / collect_steps, 7)
-    if out:
-        out["torch_threads"] = m.threads
-        out["cpus"] = m.cpus()
-    return out
