@@ -47,8 +47,10 @@ def test_a_rule_says_what_it_does():
     r = Rule(power=3, when=(("dqn.epsilon.clock", "episode"),))
     assert r.describe() == "the paper's value ** 3 where dqn.epsilon.clock=episode"
     assert Rule(divide=20).describe() == "the paper's value / 20"
-    spec = paper_spec("pong", "base")
-    assert Rule(divide=4).of(10, spec) == 2 and Rule(divide=4).of(10.0, spec) == 2.5
+    flat = flatten(paper_spec("pong", "base"))
+    assert Rule(divide=4).of(10, flat) == 2 and Rule(divide=4).of(10.0, flat) == 2.5
+    assert r.of(0.5, flat) == 0.125  # pong's ε clock is "episode": the rule applies
+    assert r.of(0.5, {**flat, "dqn.epsilon.clock": "step"}) == 0.5  # elsewhere it does not
 
 
 def test_smaller_profiles_keep_the_networks_and_learning_rates():

@@ -34,8 +34,8 @@ class Rule:
     divide: int | None = None
     when: tuple[tuple[str, Any], ...] = ()
 
-    def of(self, value: Any, spec: RunSpec) -> Any:
-        flat = flatten(spec)
+    def of(self, value: Any, flat: dict[str, Any]) -> Any:
+        """``value`` under this rule, for the spec whose flat keys are ``flat``."""
         if any(flat[k] != v for k, v in self.when):
             return value
         if self.power is not None:
@@ -72,7 +72,8 @@ class Profile:
         for key, value in rows:
             path = key.split(".")
             if isinstance(value, Rule):
-                value = value.of(flatten(spec)[key], spec)
+                flat = flatten(spec)  # the rows before this one applied
+                value = value.of(flat[key], flat)
             spec = replace_path(spec, path, value)
         return dataclasses.replace(spec, profile=self.name)
 
