@@ -50,6 +50,21 @@ def test_every_verdict_under_every_reading_where_two_readings_disagree(results):
     assert by.index("not supported") < by.index(">supported<")
 
 
+def test_a_reading_with_some_of_a_claims_runs_says_runs_missing_not_dash(results):
+    maze(results, "maze8", "one-step", [100, 101, 102, 103, 104], reading="eps-per-step")
+    maze(results, "maze8", "base", [30, 31, 32, 33, 34], reading="eps-per-step")
+    maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="literal")  # no base
+    text = report.build_report(results)
+    table = text[text.index("## Every verdict under every reading") :].split("\n## ")[0]
+    assert "| 1 (fig5.5) | not supported | runs missing |" in table
+    # claim 4 compares maze8 one-step with iterative: one of them there, in both readings
+    assert "| 4 (fig5.10) | runs missing | runs missing |" in table
+    assert "| 3 (fig5.7) | - | - |" in table  # none of its runs, in either
+    page = html_report.render(results, machine={"cpu": "test"})
+    by = page[page.index('id="by-reading"') :].split("</table>")[0]
+    assert "<td>runs missing</td>" in by and "runs missing: some of its rule" in by
+
+
 def test_one_reading_only_gives_no_table(results):
     maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="eps-per-step")
     maze(results, "maze8", "base", [100, 101, 102, 103, 104], reading="eps-per-step")

@@ -88,6 +88,10 @@ def badge(category: str) -> str:
     return f'<span class="badge {CATEGORY_CLASS[category]}">{html.escape(category)}</span>'
 
 
+def _by_reading_cell(cell: str) -> str:
+    return badge(cell) if cell in CATEGORY_CLASS else html.escape(cell)
+
+
 def _table(
     caption: str, header: Sequence[str], rows: Sequence[Sequence[str]], id_: str = ""
 ) -> str:
@@ -242,13 +246,9 @@ def render(
     if len(headers) > 2:
         parts.append(
             _table(
-                "Every verdict under every reading (judged apart; '-': no runs of that "
-                "reading for the claim)",
+                "Every verdict under every reading. " + report.BY_READING_WORDS.replace("`", ""),
                 [h.replace("`", "") for h in headers],
-                [
-                    [html.escape(row[0]), *(badge(c) if c != "-" else "-" for c in row[1:])]
-                    for row in rows
-                ],
+                [[html.escape(row[0]), *(_by_reading_cell(c) for c in row[1:])] for row in rows],
                 id_="by-reading",
             )
         )

@@ -183,6 +183,7 @@ class Verdict:
     parts: tuple[tuple[str, str], ...] = ()  # (environment, category)
     infeasible: tuple[str, ...] = ()
     runs_missing: bool = False  # inconclusive because the rule's runs are not in the store
+    runs_found: bool = False  # with runs_missing: some of the rule's runs are there
 
     def __str__(self) -> str:
         if self.infeasible:

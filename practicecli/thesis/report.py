@@ -90,12 +90,15 @@ def feasible(reading: Reading) -> bool:
     return all(not _infeasible(c, reading) for c in CLAIMS)
 
 
-def _missing(fig: experiments.Figure, fr: analysis.FigureRuns) -> Outcome | None:
+def _missing(fig: experiments.Figure, fr: analysis.FigureRuns, found: bool) -> Outcome | None:
+    """The inconclusive outcome where some of ``fr``'s runs are missing (``found``: some
+    of the rule's runs are there), None where none is."""
     if not fr.missing:
         return None
     which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
     why = f"runs missing: {which}; make them with {analysis.missing_commands(fr)}"
-    return Outcome([], Verdict("inconclusive", caveats=(why,), runs_missing=True))
+    verdict = Verdict("inconclusive", caveats=(why,), runs_missing=True, runs_found=found)
+    return Outcome([], verdict)
 
 
 # -- the claims ----------------------------------------------------------------------------
@@ -111,7 +114,7 @@ def _compared_claim(
         fig = experiments.get_figure(fid)
         fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
         fr.missing = [k for k in fr.missing if k in needed]  # only what the rule compares
-        gone = _missing(fig, fr)
+        gone = _missing(fig, fr, bool(runs) or any(k in needed for k in fr.runs))
         if gone:
             return gone
         runs |= fr.runs
@@ -297,8 +300,20 @@ def readings_with_runs(results: store.Store) -> list[Reading]:
     return [readings.get(n) for n in names if n in labels]
 
 
-def _has_runs(cr: ClaimResult) -> bool:
-    return not cr.verdict.runs_missing and cr.outcome.context != "no runs for either figure"
+def _cell(cr: ClaimResult) -> str:
+    """A claim's cell in the table by reading: its category; "runs missing" where some
+    of its rule's runs are there and not all; "-" where none is."""
+    if cr.verdict.runs_missing:
+        return "runs missing" if cr.verdict.runs_found else "-"
+    return "-" if cr.outcome.context == "no runs for either figure" else cr.category
+
+
+BY_READING_WORDS = (
+    "Each claim judged on the runs of each reading that has some, apart (`-`: no runs of "
+    "that reading for the claim; runs missing: some of its rule's runs, not all). The "
+    "named readings change only the maze's settings, so an Atari claim is judged on the "
+    "same runs in every column."
+)
 
 
 def verdicts_by_reading(
@@ -318,7 +333,7 @@ def verdicts_by_reading(
         cells = []
         for n in names:
             c = judged[n][i]
-            cells.append(c.category if _has_runs(c) else "-")
+            cells.append(_cell(c))
         rows.append([f"{cr.claim.number} ({cr.claim.figure.replace('+', ', ')})", *cells])
     return headers, rows
 
@@ -344,8 +359,7 @@ def to_markdown(
         out += [
             "## Every verdict under every reading",
             "",
-            "Each claim judged on the runs of each reading that has some, apart (`-`: no "
-            "runs of that reading for the claim); the sections below are the headline's.",
+            BY_READING_WORDS + " The sections below are the headline's.",
             "",
             markdown.table(*by_reading).rstrip("\n"),
             "",
