@@ -12,7 +12,7 @@ from practicecli.envs.atari import make_atari
 from practicecli.run.engine import Engine
 from practicecli.specs.methods import Collect, Practice, Train, Transfer, build_schedule
 from practicecli.specs.profiles import resolve
-from practicecli.thesis import experiments
+from practicecli.thesis import experiments, report
 
 
 @pytest.mark.parametrize(("game", "actions"), [("pong", 6), ("breakout", 4), ("freeway", 3)])
@@ -197,6 +197,8 @@ def test_everything_from_smoke_runs(cli, tmp_path, copy_smoke_runs):
     assert r.exit_code == 0, r.output
     assert r.output.count("**Verdict:") == 7
     claims = r.output.split("## The attribution arm")[0]  # the project's arms: paper, quick
+    assert report.BY_READING_WORDS in claims  # the table by reading, whose legend names
+    claims = claims.replace(report.BY_READING_WORDS, "")  # the words: no claim lacks runs
     assert "runs missing" not in claims
     assert "share of live conv-3 filters with correlation" in r.output  # claim 7, both games
     assert "breakout interactions: shared mean" in r.output  # claim 6's third comparison
