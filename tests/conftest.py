@@ -18,32 +18,6 @@ os.environ.setdefault("PRACTICE_WORKERS", "1")
 # tests that calibrate point PRACTICE_RATES_CACHE at a file of their own.
 os.environ["PRACTICE_RATES_CACHE"] = os.path.join(os.devnull, "no-rates-cache.json")
 
-# The modules that take longest, longest first (`--durations=40` on 2 cores, 2026-12-21:
-# the resume chains and `run all` at smoke take about 10 minutes each). xdist's loadscope
-# hands whole modules to the two workers in this order (pyproject: --no-loadscope-reorder),
-# so the two longest start at once instead of last; the rest follow by their test count.
-LONGEST_FIRST = (
-    "test_resume.py",
-    "test_atari.py",
-    "test_executors.py",
-    "test_first_hour.py",
-    "test_security.py",
-    "test_faults.py",
-)
-
-
-def pytest_collection_modifyitems(items):
-    from collections import Counter
-
-    count = Counter(item.path.name for item in items)
-
-    def key(item):
-        name = item.path.name
-        rank = LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
-        return rank, -count[name], name
-
-    items.sort(key=key)  # stable: each module keeps its own order
-
 
 @pytest.fixture
 def results_dir(tmp_path):
