@@ -40,6 +40,12 @@ def test_every_verdict_under_every_reading_where_two_readings_disagree(results):
     assert "| 2 (fig5.8, fig5.9) | - | - |" in table  # no Atari runs under either
     # the headline sections stay the default reading's
     assert "- **Verdict: not supported** (profile paper, reading eps-per-step" in text
+    # every heading after the title stands after a blank line, the project's sections too
+    lines = text.split("\n")
+    heads = [i for i, ln in enumerate(lines) if ln.startswith("## ")]
+    assert len(heads) >= 10 and all(lines[i - 1] == "" for i in heads), [
+        lines[i - 1 : i + 1] for i in heads if lines[i - 1]
+    ]
     # asked for literal, the headline is literal and the default's column comes second
     lit = report.build_report(results, reading=readings.get("literal"))
     assert "| claim | `literal` (headline) | `eps-per-step` |" in lit

@@ -427,4 +427,6 @@ def build_report(
     r = readings.get(reading)
     claims = assess(results, profile, r)
     text = to_markdown(claims, r, verdicts_by_reading(results, profile, claims, r))
-    return text + "\n".join([*attribution_lines(results), *atari100k.question_lines(results)])
+    # to_markdown ends on its last line's newline: one more leaves a blank line before a heading
+    arms = [*attribution_lines(results), *atari100k.question_lines(results)]
+    return text + "\n" + "\n".join(arms)
