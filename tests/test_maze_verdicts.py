@@ -138,3 +138,22 @@ def test_a_first_passage_that_falls_back_shows_in_the_secondary_metric(results, 
         "stays at or above the threshold to the end: one-step median 42 (5 of 5 seeds end "
         "above); base median 50 (4 of 5 seeds end above)"
     ) in text
+
+
+def test_the_report_says_which_device_made_each_run(results):
+    # claim 4 on hand-made runs: two maze16 iterative seeds made on cuda, the rest on cpu
+    maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="eps-per-step")
+    maze(results, "maze8", "iterative", [30, 31, 32, 33, 34], reading="eps-per-step")
+    maze(results, "maze16", "one-step", [90, 91, 92, 93, 94], reading="eps-per-step")
+    maze(results, "maze16", "base", [90, 91, 92, 93, 94], reading="eps-per-step")
+    on_gpu = {3: "cuda", 4: "cuda"}
+    maze(results, "maze16", "iterative", [40] * 5, reading="eps-per-step", devices=on_gpu)
+    text = report.build_report(results)
+    claim4 = text[text.index("## Claim 4") :].split("\n## ")[0]
+    assert "- made on: cuda: maze16/iterative seeds 3, 4; cpu: the other 23 runs" in claim4
+    claim1 = text[text.index("## Claim 1") :].split("\n## ")[0]  # maze8 one-step only
+    assert "- made on: all 5 runs on cpu" not in claim1  # claim 1 lacks base: runs missing
+    maze(results, "maze8", "base", [60, 61, 62, 63, 64], reading="eps-per-step")
+    text = report.build_report(results)
+    claim1 = text[text.index("## Claim 1") :].split("\n## ")[0]
+    assert "- made on: all 10 runs on cpu" in claim1

@@ -24,9 +24,19 @@ SEEDS = range(5)
 
 
 def write_run(
-    results, env, method, seed, returns, lengths, reading="careful", extra=0, profile="paper"
+    results,
+    env,
+    method,
+    seed,
+    returns,
+    lengths,
+    reading="careful",
+    extra=0,
+    profile="paper",
+    device="cpu",
 ):
-    """One finished run (paper profile unless told) with these episode returns and lengths."""
+    """One finished run (paper profile and cpu unless told) with these episode returns and
+    lengths."""
     spec = resolve(env, method, profile, None, reading)
     run = results.run_dir(spec, seed)
     steps = np.cumsum(lengths)
@@ -60,16 +70,19 @@ def write_run(
         "reading": spec.reading,
         "config_hash": spec.config_hash,
         "spec": to_dict(spec),
+        "device": device,
     }
     run.record(store.Manifest.from_json(manifest))
 
 
-def maze(results, env, method, switches, reading="careful", profile="paper"):
-    """300 episodes per seed: -100 (100 moves) until the seed's switch, then +10 (10 moves)."""
+def maze(results, env, method, switches, reading="careful", profile="paper", devices=None):
+    """300 episodes per seed: -100 (100 moves) until the seed's switch, then +10 (10 moves);
+    ``devices``: each seed's device (cpu for all unless told)."""
     for seed, switch in zip(SEEDS, switches, strict=True):
         ret = np.where(np.arange(300) < switch, -100.0, 10.0)
         lengths = np.where(ret < 0, 100, 10)
-        write_run(results, env, method, seed, ret, lengths, reading, profile=profile)
+        device = (devices or {}).get(seed, "cpu")
+        write_run(results, env, method, seed, ret, lengths, reading, profile=profile, device=device)
 
 
 def atari(results, env, method, early, late, switch=50, extra=0, spread=0.0):

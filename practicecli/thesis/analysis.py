@@ -7,6 +7,7 @@ mean return of the last 100 episodes against RL env steps.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +38,7 @@ class MethodRuns:
     evals: pd.DataFrame = field(default_factory=pd.DataFrame)  # greedy rows (kind eval)
     # the final evaluation's rows (kind eval, phase one past the schedule: eval.final_*)
     final_evals: pd.DataFrame = field(default_factory=pd.DataFrame)
+    devices: dict[int, str] = field(default_factory=dict)  # seed -> its manifest's device
 
     @property
     def env(self) -> str:
@@ -142,11 +144,13 @@ def load_method_runs(
         return None
     frames = []
     dirs = {}
+    devices = {}
     for m in sorted(ms, key=lambda m: m.seed):
         assert m.dir is not None
         run_dir = RunDir(m.dir)
         frames.append(run_dir.episodes())
         dirs[m.seed] = run_dir
+        devices[m.seed] = m.device
     rows = pd.concat(frames, ignore_index=True)
     is_eval = rows["kind"] == "eval"
     is_final = is_eval & (rows["phase"] == len(build_schedule(spec)))
@@ -157,7 +161,38 @@ def load_method_runs(
         run_dirs=dirs,
         evals=rows[is_eval & ~is_final].reset_index(drop=True),
         final_evals=rows[is_final].reset_index(drop=True),
+        devices=devices,
     )
+
+
+def devices_words(runs: Sequence[MethodRuns]) -> str:
+    """Which device made each of ``runs``' seeds: "all 10 runs on cpu", or, where they
+    differ, the devices of the fewest runs by name ("cuda: maze16/iterative seeds 3, 4;
+    cpu: the other 28 runs")."""
+    made: dict[str, list[tuple[str, int]]] = {}
+    for r in runs:
+        for seed in r.seeds:
+            made.setdefault(r.devices.get(seed, "?"), []).append((f"{r.env}/{r.method}", seed))
+    total = sum(len(v) for v in made.values())
+    if len(made) == 1:
+        (device,) = made
+        return f"all {total} runs on {device}" if total > 1 else f"the run on {device}"
+    most = max(made, key=lambda d: (len(made[d]), d == "cpu"))
+    parts = []
+    for device, keys in sorted(made.items()):
+        if device == most:
+            continue
+        by_run: dict[str, list[int]] = {}
+        for run, seed in keys:
+            by_run.setdefault(run, []).append(seed)
+        named = "; ".join(
+            f"{run} seed{'s' if len(s) > 1 else ''} {', '.join(map(str, sorted(s)))}"
+            for run, s in sorted(by_run.items())
+        )
+        parts.append(f"{device}: {named}")
+    n = len(made[most])
+    parts.append(f"{most}: the other {n} run{'s' if n > 1 else ''}")
+    return "; ".join(parts)
 
 
 def final_eval_scores(runs: MethodRuns) -> np.ndarray:

@@ -146,6 +146,8 @@ def _compared_claim(
         levels = ", ".join(f"{m} {fmt(convergence_level(runs[(env, m)]))}" for m in methods)
         lines.append(f"- {env} convergence levels (the figure's dotted lines): {levels}")
     lines += _attribution_note(claim, results)
+    judged = dict.fromkeys((c.env, m) for c in claim.comparisons for m in (c.a, c.b))
+    lines.append(f"- made on: {analysis.devices_words([runs[k] for k in judged])}")
     verdict = caveated(Verdict(combine(verdicts)), seeds, profiles)
     infeasible = _infeasible(claim, reading)
     if infeasible:
@@ -216,6 +218,7 @@ def _activation_claim(
 
     lines: list[str] = []
     verdicts: list[tuple[str, str]] = []  # (environment, category), one per figure judged
+    used: list[analysis.MethodRuns] = []
     seeds: set[int] = set()
     profiles: dict[str, str] = {}
     for fid in claim.figure.split("+"):
@@ -252,6 +255,9 @@ def _activation_claim(
             )
         )
         verdicts.append((panel.env, verdict))
+        used += [r for r in (one, fr.runs.get((panel.env, "base"))) if r is not None]
+    if used:
+        lines.append(f"- made on: {analysis.devices_words(used)}")
     if not verdicts:
         return Outcome(lines, Verdict("inconclusive"), "no runs for either figure")
     prof = analysis.profile_label(profiles)
@@ -389,6 +395,7 @@ def attribution_judged(results: store.Store) -> tuple[str, list[str]] | None:
         j = judge_comparison(c, fr.runs[(attribution.ENV, c.a)], fr.runs[(attribution.ENV, c.b)])
         verdicts[name] = j.verdict
         lines.append(f"{name}: " + describe(j)[2:])
+    lines.append(f"made on: {analysis.devices_words(list(fr.runs.values()))}")
     verdict = attribution.attribute(verdicts["L"], verdicts["E"], verdicts["I"])
     seeds = min(len(r.seeds) for r in fr.runs.values())
     if seeds < MIN_SEEDS:
