@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from practicecli.cli import app
+from practicecli.cli.common import parse_seeds
 from practicecli.specs.config import RunSpec
 
 runner = CliRunner()
@@ -183,6 +184,20 @@ def test_dry_run_prints_the_plan(tmp_path):
     assert r.exit_code == 0
     assert "18 runs" in r.output
     assert not (tmp_path / "runs").exists()
+
+
+def test_seeds_as_a_count_a_range_or_a_list_in_their_order(tmp_path):
+    assert parse_seeds("3") == [0, 1, 2]
+    assert parse_seeds("5-9") == [5, 6, 7, 8, 9]
+    assert parse_seeds("7-7") == [7]
+    assert parse_seeds("4,3,0") == [4, 3, 0]
+    r = invoke(
+        "run", "fig5.5", "--method", "base", "--seeds", "4,1", "--profile", "quick",
+        "--dry-run", "--results-dir", tmp_path,
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    seeds = [ln.split("│")[3].strip() for ln in r.output.splitlines() if "maze8/base" in ln]
+    assert seeds == ["4", "1"]  # in the order given: a second machine takes them from the top
 
 
 def test_list_names_every_figure():

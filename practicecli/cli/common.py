@@ -251,8 +251,24 @@ def check_profile(profile: str) -> str:
     return profile
 
 
+SEEDS_VALID = "a positive whole number N (seeds 0..N-1), a range A-B (A..B) or a list A,B,C"
+
+
 def parse_seeds(text: str) -> list[int]:
-    return list(range(positive_int("--seeds", text, "a positive whole number N (seeds 0..N-1)")))
+    """``--seeds``: "5" is seeds 0-4; "5-9" is 5..9; "4,3" is 4 then 3 (in that order, so a
+    second machine can take a figure's seeds from the top while a first goes up)."""
+    import re
+
+    if re.fullmatch(r"\d+", text):
+        return list(range(positive_int("--seeds", text, SEEDS_VALID)))
+    span = re.fullmatch(r"(\d+)-(\d+)", text)
+    if span and int(span[1]) <= int(span[2]):
+        return list(range(int(span[1]), int(span[2]) + 1))
+    if re.fullmatch(r"\d+(,\d+)+", text):
+        seeds = [int(x) for x in text.split(",")]
+        if len(set(seeds)) == len(seeds):
+            return seeds
+    raise UsageError(f"--seeds {text}: must be {SEEDS_VALID}, each seed once")
 
 
 def fmt_duration(seconds: float | None) -> str:

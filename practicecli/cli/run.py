@@ -120,7 +120,9 @@ def show(
 @handle
 def run(
     targets: Annotated[list[str], typer.Argument(metavar="TARGET", help="Figure ids, or all.")],
-    seeds: Annotated[str, typer.Option("--seeds", metavar="N", help="Run seeds 0..N-1.")] = "1",
+    seeds: Annotated[
+        str, typer.Option("--seeds", metavar="N", help="Run seeds 0..N-1 (or A-B, or A,B,C).")
+    ] = "1",
     profile: Profile = "paper",
     results_dir: ResultsDir = Path("results"),
     device: DeviceOpt = "auto",
