@@ -26,3 +26,17 @@ def test_sessions_split_a_runs_wall_time_by_process():
         r"\d{4}-\d\d-\d\dT[\d:]{8}[+-]\d{4}", s["started"]
     )
     assert {"torch", "gymnasium", "python"} <= set(provenance.versions())
+
+
+def test_a_session_on_cuda_names_its_gpu(monkeypatch):
+    import torch
+
+    assert "gpu" not in provenance.session(0.0, "cpu")  # a CPU run names no GPU
+    # no GPU here: torch's own lookup is replaced by the name an H100 reports
+    asked = []
+    monkeypatch.setattr(
+        torch.cuda, "get_device_name", lambda d: asked.append(d) or "NVIDIA H100 80GB HBM3"
+    )
+    s = provenance.session(5.0, "cuda:0")
+    assert s["gpu"] == "NVIDIA H100 80GB HBM3" and asked == [torch.device("cuda:0")]
+    assert s["cpu"] == provenance.cpu()  # the host's CPU still recorded beside it

@@ -78,14 +78,19 @@ def cpu() -> str:
     return describe_cpu(*cpu_info())
 
 
-def session(wall_s_before: float) -> dict[str, object]:
-    """One process's stretch of a run: where it ran, the code's commit, when it started,
-    and the run's wall time before it (so a resumed run's time splits by machine, and a
-    run resumed under other code says so)."""
-    return {
+def session(wall_s_before: float, device: str = "cpu") -> dict[str, object]:
+    """One process's stretch of a run: where it ran (the CPU, and the GPU's name on
+    cuda), the code's commit, when it started, and the run's wall time before it (so a
+    resumed run's time splits by machine, and a run resumed under other code says so)."""
+    out: dict[str, object] = {
         "cpu": cpu(), "commit": git_commit(), "started": now(),
         "wall_s_before": round(wall_s_before, 3),
     }  # fmt: skip
+    if device.startswith("cuda"):
+        import torch
+
+        out["gpu"] = torch.cuda.get_device_name(torch.device(device))
+    return out
 
 
 def sessions_with_wall(sessions: list[dict], wall_s: float) -> list[dict]:

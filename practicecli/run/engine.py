@@ -121,7 +121,7 @@ class Engine:
             self.reporter.note(f"warning: {self.run_dir.name}: no usable checkpoint; starting over")
         if self.tensorboard is not None:
             self.records.open_tensorboard(self.tensorboard)
-        self.records.sessions.append(provenance.session(self.counters.wall_s))
+        self.records.sessions.append(provenance.session(self.counters.wall_s, str(self.device)))
         if self.arithmetic is None:  # a new run: what it computes with, for good
             self.arithmetic = arithmetic(torch.get_num_threads(), self.compile_wanted())
         for note in arithmetic_notes(self.arithmetic, self.spec, self.run_dir.name):

@@ -38,7 +38,8 @@ class MethodRuns:
     evals: pd.DataFrame = field(default_factory=pd.DataFrame)  # greedy rows (kind eval)
     # the final evaluation's rows (kind eval, phase one past the schedule: eval.final_*)
     final_evals: pd.DataFrame = field(default_factory=pd.DataFrame)
-    devices: dict[int, str] = field(default_factory=dict)  # seed -> its manifest's device
+    # seed -> its manifest's device, with the GPU's name its sessions recorded on cuda
+    devices: dict[int, str] = field(default_factory=dict)
 
     @property
     def env(self) -> str:
@@ -150,7 +151,8 @@ def load_method_runs(
         run_dir = RunDir(m.dir)
         frames.append(run_dir.episodes())
         dirs[m.seed] = run_dir
-        devices[m.seed] = m.device
+        gpus = sorted({str(x["gpu"]) for x in m.sessions if x.get("gpu")})
+        devices[m.seed] = f"{m.device} ({', '.join(gpus)})" if gpus else m.device
     rows = pd.concat(frames, ignore_index=True)
     is_eval = rows["kind"] == "eval"
     is_final = is_eval & (rows["phase"] == len(build_schedule(spec)))
