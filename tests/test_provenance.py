@@ -40,3 +40,33 @@ def test_a_session_on_cuda_names_its_gpu(monkeypatch):
     s = provenance.session(5.0, "cuda:0")
     assert s["gpu"] == "NVIDIA H100 80GB HBM3" and asked == [torch.device("cuda:0")]
     assert s["cpu"] == provenance.cpu()  # the host's CPU still recorded beside it
+
+
+def test_a_copy_without_git_takes_its_commit_from_the_environment(tmp_path):
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pkg = Path(provenance.__file__).resolve().parents[1]
+    shutil.copytree(pkg, tmp_path / "practicecli")  # the package alone, no .git above it
+    code = "from practicecli.results import provenance; print(provenance.git_commit())"
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "GIT_CEILING_DIRECTORIES": str(tmp_path)}
+    env.pop(provenance.COMMIT_ENV, None)
+
+    def ask(**extra):
+        r = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp_path, env={**env, **extra},
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        return r.stdout.strip()
+
+    assert ask() == "None"  # no git repository: no commit
+    assert ask(PRACTICE_GIT_COMMIT="a" * 40) == "a" * 40
+    assert (
+        provenance.git_commit()
+        == subprocess.run(  # this checkout: git's own answer
+            ["git", "rev-parse", "HEAD"], cwd=pkg, capture_output=True, text=True
+        ).stdout.strip()
+    )

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import functools
+import os
 import platform
 import subprocess
 import time
 from pathlib import Path
+
+COMMIT_ENV = "PRACTICE_GIT_COMMIT"  # the commit, where git cannot tell it
 
 
 @functools.lru_cache(maxsize=1)
@@ -15,13 +18,15 @@ def git_commit() -> str | None:
     process writes (asking again later would name whatever the checkout has moved to
     since, while the process keeps running the code it imported)."""
     here = Path(__file__).resolve().parent
+    # a copy of the tree without its .git (a borrowed GPU machine's) is told its commit
+    told = os.environ.get(COMMIT_ENV) or None
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
         )
     except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+        return told
+    return (out.stdout.strip() or told) if out.returncode == 0 else told
 
 
 def versions() -> dict[str, str]:
