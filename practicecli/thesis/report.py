@@ -399,7 +399,7 @@ def attribution_judged(results: store.Store) -> tuple[str, list[str]] | None:
     verdict = attribution.attribute(verdicts["L"], verdicts["E"], verdicts["I"])
     seeds = min(len(r.seeds) for r in fr.runs.values())
     if seeds < MIN_SEEDS:
-        verdict = f"inconclusive (only {seeds} seeds); the numbers lean: {verdict}"
+        verdict = f"inconclusive (only {_n_seeds(seeds)}); the numbers lean: {verdict}"
     elif verdict == "not attributed":
         verdict = "not attributed (inconclusive)"
     return verdict, lines
