@@ -88,3 +88,39 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
     bad = invoke("plot", "fig5.5", "--estimator", "mode", "--results-dir", tmp_path / "B")
     assert bad.exit_code == 2
     assert "--estimator mode: unknown (valid: mean, median, iqm)" in bad.output
+
+
+def test_an_atari_curve_is_drawn_where_every_seed_has_a_value(tmp_path):
+    import numpy as np
+
+    from practicecli.look import figures
+    from practicecli.results.store import Store
+    from practicecli.specs.profiles import resolve
+    from practicecli.thesis import analysis, experiments
+    from tests.test_report import write_run
+
+    results = Store(tmp_path / "r")
+    # seed 0: 100 games of 1,000 steps (to 100,000); seed 1: 98 of them (to 98,000),
+    # every game scoring -20 for seed 0 and -18 for seed 1
+    for method in ("base", "one-step"):
+        for seed, games, score in ((0, 100, -20.0), (1, 98, -18.0)):
+            write_run(
+                results, "pong", method, seed, np.full(games, score), np.full(games, 1000),
+                reading="literal", profile="quick",
+            )  # fmt: skip
+    fig = experiments.get_figure("fig5.8")
+    fr = analysis.load_figure_runs(results, fig, "quick")
+    grid, curves, n_seeds, matrices = figures._panel_curves(
+        fr, fig.panels[0], lambda runs: analysis.seed_curves(runs)[:2]
+    )
+    mean, low, high = curves["base"]
+    both = (grid >= 1000) & (grid <= 98_000)  # both seeds have a game behind them
+    assert np.allclose(mean[both], -19.0) and np.isnan(mean[~both]).all()
+    assert np.isnan(low[~both]).all() and np.isnan(high[~both]).all()
+    # the seeds' own lines are kept whole: seed 0 goes on alone to 100,000
+    assert np.isfinite(matrices["base"][0][grid > 98_000]).all()
+    assert n_seeds == {"base": 2, "one-step": 2}
+    spec = resolve("pong", "base", "quick")
+    assert figures._setting_words(spec) == "100k agent steps"  # in the panel's title
+    assert figures._setting_words(resolve("pong", "base", "paper")) == "2M agent steps"
+    assert figures._setting_words(resolve("maze8", "base", "paper")) == "reading eps-per-step"

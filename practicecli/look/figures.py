@@ -50,7 +50,10 @@ def _panel_curves(
     estimator: str = "mean",
 ) -> tuple[np.ndarray, Curves, dict[str, int], dict[str, np.ndarray]]:
     """The estimator (mean by default) and 95% band over seeds of every method of a
-    panel, on its common grid; and each method's curve matrix (a row per seed)."""
+    panel, on its common grid, drawn only where every seed of the method has a value
+    (an Atari seed's curve starts when its first game ends and stops when its last does,
+    at slightly different steps: a mean of one or two seeds there would jump); and each
+    method's curve matrix (a row per seed)."""
     curves: Curves = {}
     n_seeds: dict[str, int] = {}
     matrices: dict[str, np.ndarray] = {}
@@ -58,11 +61,23 @@ def _panel_curves(
     for method in panel.methods:
         runs = fr.runs[(panel.env, method)]
         grid, matrix = matrix_of(runs)
-        mean, low, high, _count = stats.curve_band(matrix, estimator=estimator)
+        mean, low, high, count = stats.curve_band(matrix, estimator=estimator)
+        partial = count < len(matrix)
+        mean, low, high = (np.where(partial, np.nan, a) for a in (mean, low, high))
         curves[method] = (mean, low, high)
         n_seeds[method] = len(runs.seeds)
         matrices[method] = matrix
     return grid, curves, n_seeds, matrices
+
+
+def _setting_words(spec: RunSpec) -> str:
+    """What a panel's title says beside its profile: the reading on the maze (the only
+    settings readings change), the RL budget in agent steps on Atari ("100k agent steps")."""
+    if registry.is_grid(spec.env.id):
+        return f"reading {spec.reading}"
+    steps = spec.schedule.rl_budget
+    words = f"{steps / 1e6:g}M" if steps >= 1_000_000 else f"{steps / 1e3:g}k"
+    return f"{words if steps >= 1000 else steps} agent steps"
 
 
 def _used(panel: Panel, n_seeds: dict[str, int]) -> dict[str, int]:
@@ -257,7 +272,7 @@ def draw_reward(
             xlabel="RL episodes" if maze else "RL env steps",
             ylabel=("return per episode" if maze else "mean return of the last 100 episodes")
             + ("" if look.estimator == "mean" else f" ({look.words().split(' over')[0]})"),
-            title=f"{title}  [profile {fr.profile_of(panel.env)}, reading {spec.reading}]",
+            title=f"{title}  [profile {fr.profile_of(panel.env)}, {_setting_words(spec)}]",
             threshold=THRESHOLDS[panel.env] if fig_def.threshold is not None else None,
             n_seeds=n_seeds,
             reference=reference,
