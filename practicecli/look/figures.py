@@ -76,8 +76,9 @@ def _setting_words(spec: RunSpec) -> str:
     if registry.is_grid(spec.env.id):
         return f"reading {spec.reading}"
     steps = spec.schedule.rl_budget
-    words = f"{steps / 1e6:g}M" if steps >= 1_000_000 else f"{steps / 1e3:g}k"
-    return f"{words if steps >= 1000 else steps} agent steps"
+    if steps >= 1_000_000:
+        return f"{steps / 1e6:g}M agent steps"
+    return f"{steps / 1e3:g}k agent steps" if steps >= 1000 else f"{steps} agent steps"
 
 
 def _used(panel: Panel, n_seeds: dict[str, int]) -> dict[str, int]:
