@@ -10,9 +10,13 @@ PAPER = REPO / "evidence" / "paper"
 
 
 def test_verify_passes_on_the_banked_store_and_names_a_changed_value(tmp_path, cli):
+    # every run banked there is finished: its count is the number of run folders, which
+    # grows as runs are banked (the maze8 paper runs alone are 40)
+    banked = [d for d in (PAPER / "runs").iterdir() if (d / "_manifest.json").is_file()]
+    assert len(banked) >= 40
     res = cli("verify", "--results-dir", PAPER)
     assert res.exit_code == 0, res.output
-    assert "verified 40 finished runs" in res.output
+    assert f"verified {len(banked)} finished runs in {PAPER}: every file matches" in res.output
     copy = tmp_path / "paper"
     shutil.copytree(PAPER, copy)
     import pandas as pd
