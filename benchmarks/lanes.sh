@@ -11,7 +11,7 @@
 # SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL.
 #
 # Usage, with the project's virtualenv active:
-#   bash benchmarks/lanes.sh a|b STORE CODE LOG
+#   [UNTIL=HH:MM] bash benchmarks/lanes.sh a|b STORE CODE LOG
 #   STORE: the working store (import evidence/paper and evidence/atari100k into it first);
 #   CODE: a worktree pinned with `git worktree add CODE <commit>`, so that editing the
 #   checkout does not change the code of runs in flight; LOG: the lane's log.
@@ -23,10 +23,26 @@ store=$(cd "${2:?}" && pwd); code=$(cd "${3:?}" && pwd); log=${4:?}
 # setsid-started processes sit in their own autogroup, where `nice` alone does not yield
 # to the interactive work beside them: lower the group's weight too.
 echo 10 > /proc/self/autogroup 2>/dev/null || true
+# UNTIL (any time `date -d` reads, e.g. UNTIL=15:20): each run gets SIGINT at that time
+# (it checkpoints, as on Ctrl-C) and the lane stops there, so a stretch of work ends
+# with its runs checkpointed without anyone stopping them by hand.
+until_s=""
+if [ -n "${UNTIL:-}" ]; then
+  until_s=$(date -d "$UNTIL" +%s 2> /dev/null) || { echo "lanes.sh: UNTIL=$UNTIL is not a time" >&2; exit 2; }
+fi
 run() {
+  local limit=()
+  if [ -n "$until_s" ]; then
+    local left=$((until_s - $(date +%s)))
+    if [ "$left" -lt 60 ]; then
+      echo "$(date -Is) lane $lane: UNTIL=$UNTIL reached, not starting: $*" >> "$log"
+      return 1
+    fi
+    limit=(timeout -s INT "$left")  # never a SIGKILL after it: the checkpoint is written
+  fi
   echo "$(date -Is) $*" >> "$log"
-  (cd "$code" && PYTHONPATH="$code" nice -n 10 python -m practicecli run "$@" --workers 1 \
-    --threads-per-run 1 --device cpu --results-dir "$store") >> "$log" 2>&1
+  (cd "$code" && PYTHONPATH="$code" nice -n 10 "${limit[@]}" python -m practicecli run "$@" \
+    --workers 1 --threads-per-run 1 --device cpu --results-dir "$store") >> "$log" 2>&1
 }
 echo "$(date -Is) lane $lane: code $(git -C "$code" rev-parse --short HEAD)," \
   "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" >> "$log"

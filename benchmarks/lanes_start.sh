@@ -9,6 +9,7 @@
 # Usage, from the repository root:   bash benchmarks/lanes_start.sh [DIR]   (default ~/lanes)
 # With no lane running, a worktree left at another commit is moved to HEAD first
 # (KEEP_CODE=1 keeps it where it is). SETUP_ONLY=1 sets up and starts nothing.
+# UNTIL=HH:MM (any time `date -d` reads): the lanes checkpoint their runs and stop then.
 # Stop both lanes (each run checkpoints):  pkill -INT -f "python -m practicecli run"
 # Then bank: see benchmarks/lanes.sh.
 set -euo pipefail
@@ -39,6 +40,10 @@ if [ ! -d "$dir/store/runs" ]; then
     --results-dir "$dir/store"
 fi
 echo "lanes_start: code $(git -C "$dir/wt" rev-parse --short HEAD), store $dir/store"
+if [ -n "${UNTIL:-}" ]; then
+  date -d "$UNTIL" > /dev/null 2>&1 || { echo "lanes_start: UNTIL=$UNTIL is not a time" >&2; exit 2; }
+  echo "lanes_start: the lanes checkpoint and stop at $(date -d "$UNTIL" -Is)"
+fi
 [ -n "${SETUP_ONLY:-}" ] && exit 0
 for lane in a b; do
   if pgrep -f "lanes.sh $lane " > /dev/null; then
