@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # The compute lanes of issues 37 and 38: two 1-thread lanes from pinned worktrees
 # outside the checkout, niced, each a list of `practice run` commands run in turn.
-# Lane a (issue 38): the attribution arm (maze8, about 1-2 lane-hours a run, so each run
-# fits one stretch and is banked), then fig5.10's 16x16 panel at the paper profile
-# (iterative, then one-step, then base: more than 25 lane-hours a run, which survives only
-# if the machine's home directory does), then claim 1's seeds 5-9. Lane b (issue 37): the
+# Lane a (issue 38): the attribution arm (maze8, about 1-2.5 lane-hours a run, so each run
+# fits one stretch and is banked), then claim 1's seeds 5-9 (maze8 base and one-step, under
+# 1 to 2 lane-hours a run that learns), then fig5.10's 16x16 panel at the paper profile
+# (iterative, then one-step, then base: 25 to 50 lane-hours a run, which survives only if
+# the machine's home directory does for many stretches in a row, so those runs are the
+# borrowed GPU's, benchmarks/gpu_maze16.sh, and come last here). Lane b (issue 37): the
 # Atari runs at the quick profile (100k agent steps), claim 2's first, then the
 # sensitivity arm, then fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
 # resume from their checkpoints; a run the other lane holds is skipped. Stop a lane with
@@ -49,10 +51,10 @@ echo "$(date -Is) lane $lane: code $(git -C "$code" rev-parse --short HEAD)," \
 case $lane in
   a)
     run arm.locked --method one-step-locked --profile paper --seeds 5 &&
+    run fig5.5 --profile paper --seeds 10 &&
     run fig5.10 --env maze16 --method iterative --profile paper --seeds 5 &&
     run fig5.10 --env maze16 --method one-step --profile paper --seeds 5 &&
-    run fig5.10 --env maze16 --method base --profile paper --seeds 5 &&
-    run fig5.5 --profile paper --seeds 10 ;;
+    run fig5.10 --env maze16 --method base --profile paper --seeds 5 ;;
   b)
     run fig5.8 --seeds 5 --profile quick &&
     run fig5.9 --seeds 5 --profile quick &&
