@@ -374,8 +374,16 @@ def test_the_html_verdict_table_gives_claim_1_its_reason(tmp_path):
     table = page.read_text().split('id="verdicts"')[1].split("</table>")[0]
     row = next(tr for tr in table.split("<tr>") if 'href="#claim-1"' in tr)
     why = html.unescape(re.sub("<[^>]+>", "", row.split("<td>")[-1]))
-    assert why.startswith("maze8 time: one-step median 39.0, base 42.0; difference one-step")
-    assert "95% CI [-222, +never]" in why and "provisional" not in why
+    # the banked store grows (claim 1 goes to 10 seeds), so its numbers are read from the
+    # markdown report of the same store: the "why" is claim 1's judged comparison there
+    md = invoke("report", "--results-dir", "evidence/paper")
+    assert md.exit_code == 0, md.output
+    claim1 = md.output.split("## Claim 1 ")[1].split("## Claim 2 ")[0]
+    judged = next(ln for ln in claim1.splitlines() if ln.startswith("- maze8 time: "))[2:]
+    assert why.startswith("maze8 time: one-step median ")
+    assert "; difference one-step - base 95% CI [" in why
+    assert judged.startswith(why.removesuffix("…")) and len(why) > 60
+    assert "provisional" not in why and "profile paper" not in why
 
 
 def test_a_tables_title_fits_its_width():
