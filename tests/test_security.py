@@ -120,11 +120,14 @@ def test_planted_payloads_are_never_unpickled(tmp_path):
     resume = ("run", "fig5.5", "--method", "base", "--profile", "smoke", "--device", "cpu",
               "--threads-per-run", "1", "--results-dir", shared)  # fmt: skip
     line = one_line_error(practice(*resume))
-    assert "_checkpoint.pt: written by an older version" in line and "--trust-checkpoint" in line
+    assert "_checkpoint.pt: written by an older version" in line and "remove it" in line
     # the newest refused, the previous one's pickled environment state is refused too
     ckpt.unlink()
     line = one_line_error(practice(*resume))
-    assert "its environment state is pickled" in line and "--trust-checkpoint" in line
+    assert "its environment state is pickled" in line and "remove it" in line
+    # no flag brings the fallback back: the option is gone
+    flagged = practice(*resume, "--trust-checkpoint")
+    assert flagged.returncode == 2 and "--trust-checkpoint" in flagged.stderr
     assert not sentinel.exists()
 
 

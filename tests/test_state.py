@@ -42,4 +42,4 @@ def test_a_maze_resumed_mid_episode_takes_the_same_steps():
     for (o1, r1, t1), (o2, r2, t2) in zip(after, again, strict=True):
         assert np.array_equal(o1, o2) and (r1, t1) == (r2, t2)
     with pytest.raises(ValueError, match="pickled"):
-        restore_env_state(fresh, b"\x80\x04N.")  # an older version's, not trusted
+        restore_env_state(fresh, b"\x80\x04N.")  # an older version's: never unpickled

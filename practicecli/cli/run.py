@@ -184,26 +184,14 @@ def run(
             "it never asks).",
         ),
     ] = False,
-    trust_checkpoint: Annotated[
-        bool,
-        typer.Option(
-            "--trust-checkpoint",
-            help="Resume from checkpoints of an older version, which need unpickling: "
-            "only for checkpoints you wrote yourself (docs/security.md).",
-        ),
-    ] = False,
 ) -> None:
     """Train every run that TARGETS need; finished runs are skipped, unfinished ones resumed.
 
     Ctrl-C or SIGTERM checkpoints and exits (130 / 143); rerun the same command to resume.
     """
-    import os
 
-    from practicecli.run import checkpoints, executors
+    from practicecli.run import executors
     from practicecli.run.devices import resolve_device
-
-    if trust_checkpoint:  # in the environment, so worker processes see it too
-        os.environ[checkpoints.TRUST_ENV] = "1"
 
     profile = check_profile(profile)
     seed_list = parse_seeds(seeds)

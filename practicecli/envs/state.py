@@ -18,15 +18,14 @@ bytes, lists and string-keyed dicts, with arrays as tensors and the few other ty
 (tuples, deques, NumPy scalars and generators, the ALE state) as tagged dicts of
 those. So a checkpoint loads with ``torch.load(weights_only=True)`` and nothing in it
 is unpickled: a checkpoint may come from someone else. A value of any other type is
-refused when the checkpoint is written, naming it. Checkpoints written before this
-(a pickled blob) are read only with ``--trust-checkpoint``.
+refused when the checkpoint is written, naming it. A state written before this (a
+pickled blob) is refused, never unpickled.
 """
 
 from __future__ import annotations
 
 import collections
 import copy
-import pickle
 from typing import Any
 
 import gymnasium as gym
@@ -141,18 +140,13 @@ def env_state(env: gym.Env[Any, Any]) -> list[Any]:
     return layers
 
 
-def restore_env_state(
-    env: gym.Env[Any, Any], state: list[Any] | bytes, trust: bool = False
-) -> None:
+def restore_env_state(env: gym.Env[Any, Any], state: list[Any] | bytes) -> None:
     """Put a state from ``env_state`` back into an env made from the same spec. A pickled
-    state (``bytes``, written before states were plain values) is unpickled only when
-    ``trust`` says the checkpoint is the user's own."""
+    state (``bytes``, written before states were plain values) is refused: a checkpoint
+    may come from someone else, and nothing in one is unpickled."""
     if isinstance(state, bytes):
-        if not trust:
-            raise ValueError("its environment state is pickled (an older version's)")
-        saved = pickle.loads(state)
-    else:
-        saved = [(name, from_plain(attrs)) for name, attrs in state]
+        raise ValueError("its environment state is pickled (an older version's)")
+    saved = [(name, from_plain(attrs)) for name, attrs in state]
     layers = _layers(env)
     names = [type(layer).__name__ for layer in layers]
     if names != [name for name, _ in saved]:

@@ -35,8 +35,6 @@ from practicecli.results.rows import Counters
 from practicecli.run import faults, interrupts
 from practicecli.run.records import RecordsState
 
-TRUST_ENV = "PRACTICE_TRUST_CHECKPOINT"  # set by `practice run --trust-checkpoint`
-
 
 def tensor_bytes(obj: Any) -> int:
     """The bytes of the tensors in a (nested) state: what a checkpoint will hold."""
@@ -49,15 +47,9 @@ def tensor_bytes(obj: Any) -> int:
     return 0
 
 
-def trusted() -> bool:
-    """Whether the user vouched for the checkpoints of this run (``--trust-checkpoint``,
-    passed to worker processes in the environment): only then is an older checkpoint
-    that needs unpickling read."""
-    return os.environ.get(TRUST_ENV) == "1"
-
-
 class OldCheckpoint(RunFailure):
-    """A checkpoint that cannot be read without unpickling (an older version's)."""
+    """A checkpoint that cannot be read without unpickling (an older version's). It is
+    refused, never unpickled: the checksum proves a file whole, not who wrote it."""
 
 
 @dataclass
@@ -182,13 +174,10 @@ def load(path: Path, config_hash: str) -> tuple[RunState | None, str | None]:
         # may come from someone else; the checksum proves it whole, not who wrote it)
         state: dict[str, Any] = torch.load(path, weights_only=True, mmap=True)
     except pickle.UnpicklingError as exc:
-        if not trusted():
-            raise OldCheckpoint(
-                f"{path}: written by an older version (it needs unpickling, which is never "
-                "done for a file that may come from someone else); remove it and the rerun "
-                "starts over, or pass --trust-checkpoint if you wrote it"
-            ) from exc
-        state = torch.load(path, weights_only=False, mmap=True)
+        raise OldCheckpoint(
+            f"{path}: written by an older version (it needs unpickling, which is never "
+            "done: a checkpoint is data); remove it and the rerun starts over"
+        ) from exc
     except Exception as exc:  # unreadable despite the checksum
         return None, f"it cannot be read ({type(exc).__name__})"
     if state.get("config_hash") != config_hash:

@@ -391,12 +391,11 @@ class Engine:
         self._env_seeded = state.env_seeded
         if state.env_state is not None:
             try:
-                restore_env_state(self.env, state.env_state, checkpoints.trusted())
+                restore_env_state(self.env, state.env_state)
             except ValueError as exc:
                 raise checkpoints.OldCheckpoint(
                     f"run {self.run_dir.name}: its checkpoint cannot be resumed: {exc}; "
-                    "remove it and the rerun starts over, or pass --trust-checkpoint if you "
-                    "wrote it"
+                    "remove it and the rerun starts over"
                 ) from exc
         if state.episode is not None:
             self._obs = np.asarray(state.episode.obs).copy()
