@@ -26,7 +26,7 @@ def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli
     files = {p.name for p in bankdir.rglob("*") if p.is_file()}
     assert not any("checkpoint" in f for f in files)
     one = next(bankdir.glob("runs/*one-step*/_snapshots/final.pt"))
-    snap = torch.load(one, weights_only=False)
+    snap = torch.load(one, weights_only=True)  # plain: nothing to unpickle
     assert sorted(snap["q"]) == sorted(
         f"conv{i}.{t}" for i in (1, 2, 3) for t in ("weight", "bias")
     )

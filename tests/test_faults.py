@@ -98,7 +98,7 @@ def test_a_diverging_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
     m = json.loads((d / "_manifest.json").read_text())
     assert m["status"] == "failed" and "nan" in m["error"]
     assert verified(d / CHECKPOINT)
-    state = torch.load(d / CHECKPOINT, weights_only=False)
+    state = torch.load(d / CHECKPOINT, weights_only=True)
     assert state["counters"]["env_step"] == 30
     assert all(torch.isfinite(v).all() for v in state["q_net"].values())
     assert cli("status", "--results-dir", root).output.strip().endswith("1 failed")
