@@ -266,6 +266,35 @@ def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_pat
     )
 
 
+def test_a_panel_without_runs_takes_the_profile_of_the_runs_there_are(results):
+    """A store of quick Atari runs is told to make its missing games at quick too, not at
+    the paper profile no run in it has."""
+    from practicecli.thesis import analysis
+
+    for seed in SEEDS:
+        write_run(results, "freeway", "base", seed, [0.0] * 5, [2000] * 5, profile="quick")
+    # fig5.12: freeway's base runs are at quick, breakout has none: breakout takes quick
+    fr = analysis.load_figure_runs(results, experiments.get_figure("fig5.12"), reading="careful")
+    assert fr.profiles == {"breakout": "quick", "freeway": "quick"}
+    assert analysis.missing_commands(fr) == (
+        "`practice run fig5.12 --seeds 5 --profile quick --reading careful`"
+    )
+    # fig5.7 (breakout alone): the one profile every finished run of the store has
+    fig57 = experiments.get_figure("fig5.7")
+    assert analysis.load_figure_runs(results, fig57, reading="careful").profiles == {
+        "breakout": "quick"
+    }
+    # asked for a profile, that profile
+    assert analysis.load_figure_runs(results, fig57, "paper", reading="careful").profiles == {
+        "breakout": "paper"
+    }
+    # a store with runs at two profiles: no one profile to follow, so paper
+    write_run(results, "pong", "base", 0, [0.0] * 5, [2000] * 5, profile="paper")
+    assert analysis.load_figure_runs(results, fig57, reading="careful").profiles == {
+        "breakout": "paper"
+    }
+
+
 def test_claim4_is_infeasible_under_literal(results):
     for env in ("maze8", "maze16"):
         for method in ("base", "one-step", "iterative"):

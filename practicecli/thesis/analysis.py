@@ -106,11 +106,15 @@ def load_figure_runs(
 
     With no profile given, each panel (environment) takes the most complete profile
     present for it, paper first, so a figure may show a paper-profile 8x8 panel beside a
-    quick 16x16 one; each panel is labelled with its profile.
+    quick 16x16 one; each panel is labelled with its profile. A panel with no runs at any
+    profile takes the profile of the figure's first panel that has some, else the one
+    profile all the store's finished runs share (a store of quick Atari runs is told to
+    make its missing games at quick too), else paper.
     """
     results.check_schema()
     candidates = [profile] if profile else list(PROFILES)
     out = FigureRuns(fig, {}, {}, [], readings.get(reading).name)
+    empty: list[str] = []
     for env in dict.fromkeys(p.env for p in fig.panels):
         best: tuple[str, dict[tuple[str, str], MethodRuns], list[tuple[str, str]]] | None
         best = None
@@ -133,6 +137,16 @@ def load_figure_runs(
         out.profiles[env] = best[0]
         out.runs |= best[1]
         out.missing += best[2]
+        if not best[1]:
+            empty.append(env)
+    if profile is None and empty:
+        shared = [out.profiles[e] for e in out.profiles if e not in empty][:1]
+        if not shared:  # the store's own profile, where all its finished runs share one
+            in_store = {m.profile for m in results.manifests() if m.is_done}
+            shared = list(in_store) if len(in_store) == 1 else []
+        if shared and shared[0] in PROFILES:
+            for env in empty:  # its missing (env, method) pairs are the same at any profile
+                out.profiles[env] = shared[0]
     return out
 
 
