@@ -25,12 +25,21 @@ store=$(cd "${2:?}" && pwd); code=$(cd "${3:?}" && pwd); log=${4:?}
 # setsid-started processes sit in their own autogroup, where `nice` alone does not yield
 # to the interactive work beside them: lower the group's weight too.
 echo 10 > /proc/self/autogroup 2>/dev/null || true
-# UNTIL (any time `date -d` reads, e.g. UNTIL=15:20): each run gets SIGINT at that time
+# UNTIL (any time `date -d` reads, e.g. UNTIL=15:20; a bare clock time already past means
+# the next day's): each run gets SIGINT at that time
 # (it checkpoints, as on Ctrl-C) and the lane stops there, so a stretch of work ends
 # with its runs checkpointed without anyone stopping them by hand.
 until_s=""
 if [ -n "${UNTIL:-}" ]; then
   until_s=$(date -d "$UNTIL" +%s 2> /dev/null) || { echo "lanes.sh: UNTIL=$UNTIL is not a time" >&2; exit 2; }
+  if [ "$until_s" -le "$(date +%s)" ]; then
+    # a bare clock time already past today (UNTIL=01:30 at 22:45) means tomorrow's
+    if [[ $UNTIL =~ ^[0-9]{1,2}:[0-9]{2}(:[0-9]{2})?$ ]]; then
+      until_s=$((until_s + 86400))
+    else
+      echo "lanes.sh: UNTIL=$UNTIL is in the past" >&2; exit 2
+    fi
+  fi
 fi
 run() {
   local limit=()

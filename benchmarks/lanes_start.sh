@@ -9,7 +9,8 @@
 # Usage, from the repository root:   bash benchmarks/lanes_start.sh [DIR]   (default ~/lanes)
 # With no lane running, a worktree left at another commit is moved to HEAD first
 # (KEEP_CODE=1 keeps it where it is). SETUP_ONLY=1 sets up and starts nothing.
-# UNTIL=HH:MM (any time `date -d` reads): the lanes checkpoint their runs and stop then.
+# UNTIL=HH:MM (any time `date -d` reads; a clock time already past means tomorrow's): the
+# lanes checkpoint their runs and stop then.
 # Stop both lanes (each run checkpoints):  pkill -INT -f "python -m practicecli run"
 # Then bank: see benchmarks/lanes.sh.
 set -euo pipefail
@@ -41,8 +42,18 @@ if [ ! -d "$dir/store/runs" ]; then
 fi
 echo "lanes_start: code $(git -C "$dir/wt" rev-parse --short HEAD), store $dir/store"
 if [ -n "${UNTIL:-}" ]; then
-  date -d "$UNTIL" > /dev/null 2>&1 || { echo "lanes_start: UNTIL=$UNTIL is not a time" >&2; exit 2; }
-  echo "lanes_start: the lanes checkpoint and stop at $(date -d "$UNTIL" -Is)"
+  until_s=$(date -d "$UNTIL" +%s 2> /dev/null) ||
+    { echo "lanes_start: UNTIL=$UNTIL is not a time" >&2; exit 2; }
+  if [ "$until_s" -le "$(date +%s)" ]; then
+    # a bare clock time already past today (UNTIL=01:30 at 22:45) means tomorrow's
+    if [[ $UNTIL =~ ^[0-9]{1,2}:[0-9]{2}(:[0-9]{2})?$ ]]; then
+      until_s=$((until_s + 86400))
+    else
+      echo "lanes_start: UNTIL=$UNTIL is in the past" >&2; exit 2
+    fi
+  fi
+  export UNTIL; UNTIL=$(date -d "@$until_s" -Is)  # the lanes get the resolved time
+  echo "lanes_start: the lanes checkpoint and stop at $UNTIL"
 fi
 [ -n "${SETUP_ONLY:-}" ] && exit 0
 for lane in a b; do
