@@ -19,6 +19,7 @@
 #   checkout does not change the code of runs in flight; LOG: the lane's log.
 # Then bank: practice export --results-dir STORE --to evidence/atari100k --env pong
 #   --env breakout --env freeway   (and --to evidence/paper --env maze16 --env maze8).
+# Near a stretch's end, benchmarks/lane_next.sh gives a lane a run from the other's list.
 set -u
 lane=${1:?usage: lanes.sh a|b STORE CODE LOG}
 store=$(cd "${2:?}" && pwd); code=$(cd "${3:?}" && pwd); log=${4:?}
@@ -31,15 +32,8 @@ echo 10 > /proc/self/autogroup 2>/dev/null || true
 # with its runs checkpointed without anyone stopping them by hand.
 until_s=""
 if [ -n "${UNTIL:-}" ]; then
-  until_s=$(date -d "$UNTIL" +%s 2> /dev/null) || { echo "lanes.sh: UNTIL=$UNTIL is not a time" >&2; exit 2; }
-  if [ "$until_s" -le "$(date +%s)" ]; then
-    # a bare clock time already past today (UNTIL=01:30 at 22:45) means tomorrow's
-    if [[ $UNTIL =~ ^[0-9]{1,2}:[0-9]{2}(:[0-9]{2})?$ ]]; then
-      until_s=$((until_s + 86400))
-    else
-      echo "lanes.sh: UNTIL=$UNTIL is in the past" >&2; exit 2
-    fi
-  fi
+  . "$(dirname "${BASH_SOURCE[0]}")/until.sh"
+  until_s=$(until_epoch "$UNTIL" lanes.sh) || exit 2
 fi
 run() {
   local limit=()

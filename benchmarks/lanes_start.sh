@@ -18,6 +18,11 @@ root=$(git rev-parse --show-toplevel)
 dir=${1:-$HOME/lanes}
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)
+if [ -n "${UNTIL:-}" ]; then
+  . "$root/benchmarks/until.sh"
+  until_s=$(until_epoch "$UNTIL" lanes_start) || exit 2
+  export UNTIL; UNTIL=$(date -d "@$until_s" -Is)  # the lanes get the resolved time
+fi
 if [ ! -x "$dir/venv/bin/python" ]; then
   echo "lanes_start: installing into $dir/venv (a few minutes: torch)"
   python3 -m venv "$dir/venv"
@@ -41,20 +46,7 @@ if [ ! -d "$dir/store/runs" ]; then
     --results-dir "$dir/store"
 fi
 echo "lanes_start: code $(git -C "$dir/wt" rev-parse --short HEAD), store $dir/store"
-if [ -n "${UNTIL:-}" ]; then
-  until_s=$(date -d "$UNTIL" +%s 2> /dev/null) ||
-    { echo "lanes_start: UNTIL=$UNTIL is not a time" >&2; exit 2; }
-  if [ "$until_s" -le "$(date +%s)" ]; then
-    # a bare clock time already past today (UNTIL=01:30 at 22:45) means tomorrow's
-    if [[ $UNTIL =~ ^[0-9]{1,2}:[0-9]{2}(:[0-9]{2})?$ ]]; then
-      until_s=$((until_s + 86400))
-    else
-      echo "lanes_start: UNTIL=$UNTIL is in the past" >&2; exit 2
-    fi
-  fi
-  export UNTIL; UNTIL=$(date -d "@$until_s" -Is)  # the lanes get the resolved time
-  echo "lanes_start: the lanes checkpoint and stop at $UNTIL"
-fi
+[ -n "${UNTIL:-}" ] && echo "lanes_start: the lanes checkpoint and stop at $UNTIL"
 [ -n "${SETUP_ONLY:-}" ] && exit 0
 for lane in a b; do
   if pgrep -f "lanes.sh $lane " > /dev/null; then
