@@ -406,3 +406,30 @@ def test_window_means_are_per_seed(results):
     runs = report.analysis.load_method_runs(results, spec)
     assert judging.per_seed(runs, "early").tolist() == [8.0, 9.0, 10.0, 11.0, 12.0]
     assert judging.per_seed(runs, "convergence").tolist() == [18.0, 19.0, 20.0, 21.0, 22.0]
+
+
+def test_compare_prints_a_half_episode_median_as_the_report_does(results):
+    """Four seeds reach 0 after 20, 30, 41 and 50 episodes (by hand: -100 until the
+    switch, +10 after, so the 10-episode mean first reaches 0 ten episodes after it):
+    the median is 35.5, printed so in compare's table (not rounded to 36 or 35) and 35.5
+    in the report; whole medians stay whole."""
+    from typer.testing import CliRunner
+
+    from practicecli.cli import app
+
+    for seed, switch in enumerate([10, 20, 31, 40]):
+        ret = np.where(np.arange(300) < switch, -100.0, 10.0)
+        write_run(results, "maze8", "base", seed, ret, np.where(ret < 0, 100, 10))
+    for seed, switch in enumerate([10, 20, 30]):
+        ret = np.where(np.arange(300) < switch, -100.0, 10.0)
+        write_run(results, "maze8", "one-step", seed, ret, np.where(ret < 0, 100, 10))
+    args = ["compare", "base", "one-step", "--results-dir", str(results.root),
+            "--reading", "careful", "--format", "markdown"]  # fmt: skip
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    rows = {line.split("|")[1].strip(): line for line in r.output.splitlines()
+            if line.startswith("| base") or line.startswith("| one-step")}  # fmt: skip
+    assert "| 35.5 [" in rows["base"] and "(100% reached)" in rows["base"]
+    assert "| 30 [20, 40] (100% reached)" in rows["one-step"]
+    _, lines = verdict_of(results, 1)
+    assert any("one-step median 30.0, base 35.5" in line for line in lines), lines

@@ -88,6 +88,14 @@ def _metrics_rows(metrics: list[analysis.MethodMetrics]) -> list[dict[str, Any]]
     return rows
 
 
+def _episodes(v: float) -> str:
+    """An episode count as a median or interval bound gives it: whole where it is whole,
+    else to one decimal (the median of an even number of seeds is often a half: 30.5,
+    which ``:.0f`` would print as 30 and the report as 30.5)."""
+    text = f"{v:.1f}"
+    return text.removesuffix(".0")
+
+
 def _fmt_stay(t: Any, seeds: int = 2) -> str:
     """The secondary metric: from when the moving average stays at or above the
     threshold ('never' for a seed that ends below it)."""
@@ -95,7 +103,7 @@ def _fmt_stay(t: Any, seeds: int = 2) -> str:
         return "-"
 
     def f(v: float) -> str:
-        return "never" if v == float("inf") else f"{v:.0f}"
+        return "never" if v == float("inf") else _episodes(v)
 
     return f"{f(t.median)}{_ci(t.low, t.high, seeds, f)} ({t.reached:.0%} end above)"
 
@@ -106,7 +114,7 @@ def _num(v: float) -> float | str:
 
 def _fmt_time(t: Any, seeds: int = 2) -> str:
     def f(v: float) -> str:
-        return "not reached" if v == float("inf") else f"{v:.0f}"
+        return "not reached" if v == float("inf") else _episodes(v)
 
     return f"{f(t.median)}{_ci(t.low, t.high, seeds, f)} ({t.reached:.0%} reached)"
 
