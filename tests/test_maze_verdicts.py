@@ -109,10 +109,19 @@ def test_claim1_is_provisional_until_its_ten_declared_seeds(results):
     assert claim1.outcome.context.endswith(
         "provisional: 5 of the 10 seeds declared for its final verdict"
     )
-    for seed in range(5, 10):
-        for arm, switch in (("one-step", 30 + seed), ("base", 100 + seed)):
-            ret = np.where(np.arange(300) < switch, -100.0, 10.0)
+
+    def more(arm: str, switch_at: int) -> None:
+        for seed in range(5, 10):
+            ret = np.where(np.arange(300) < switch_at + seed, -100.0, 10.0)
             write_run(results, "maze8", arm, seed, ret, np.where(ret < 0, 100, 10), "eps-per-step")
+
+    more("base", 100)  # base has its 10 seeds first: the context names the arm that has more
+    claim1 = report.assess(results)[0]
+    assert claim1.outcome.context.endswith(
+        "5 seeds per run, 10 for maze8/base; provisional: 5 of the 10 seeds declared for its "
+        "final verdict"
+    )
+    more("one-step", 30)
     claim1 = report.assess(results)[0]
     assert claim1.outcome.context.endswith("10 seeds per run; final: the 10 declared seeds")
 

@@ -124,9 +124,11 @@ def _compared_claim(
     lines: list[str] = []
     verdicts = []
     seeds: set[int] = set()
+    counts: dict[str, int] = {}  # "env/method" -> its seeds, as judged
     for c in claim.comparisons:
         a, b = runs[(c.env, c.a)], runs[(c.env, c.b)]
         seeds |= {len(a.seeds), len(b.seeds)}
+        counts |= {f"{c.env}/{c.a}": len(a.seeds), f"{c.env}/{c.b}": len(b.seeds)}
         j = judge_comparison(c, a, b)
         verdicts.append(j.verdict)
         lines.append(describe(j))
@@ -152,7 +154,7 @@ def _compared_claim(
     infeasible = _infeasible(claim, reading)
     if infeasible:
         verdict = Verdict("infeasible", lean=verdict, infeasible=infeasible)
-    context = f"profile {prof}, reading {reading.name}, {_n_seeds(min(seeds))} per run"
+    context = f"profile {prof}, reading {reading.name}, {_seeds_per_run(counts)}"
     final = claim.final_seeds
     if final is not None and reading.name == readings.DEFAULT_READING:
         n = min(seeds)
@@ -209,6 +211,14 @@ def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) 
 
 def _n_seeds(n: int, what: str = "") -> str:
     return f"{n} {what}seed{'' if n == 1 else 's'}"
+
+
+def _seeds_per_run(counts: dict[str, int]) -> str:
+    """How many seeds the judged arms have: "5 seeds per run", or where they differ
+    (every banked seed is judged) "5 seeds per run, 7 for maze8/one-step"."""
+    low = min(counts.values())
+    more = " and ".join(f"{n} for {k}" for k, n in counts.items() if n != low)
+    return f"{_n_seeds(low)} per run" + (f", {more}" if more else "")
 
 
 def _activation_claim(
