@@ -3,13 +3,16 @@
 # outside the checkout, niced, each a list of `practice run` commands run in turn.
 # Lane a (issue 38): the attribution arm (maze8, about 1-2.5 lane-hours a run, so each run
 # fits one stretch and is banked), then claim 1's seeds 5-9 (maze8 base and one-step, under
-# 1 to 2 lane-hours a run that learns), then fig5.10's 16x16 panel at the paper profile
-# (iterative, then one-step, then base: 25 to 50 lane-hours a run, which survives only if
-# the machine's home directory does for many stretches in a row, so those runs are the
-# borrowed GPU's, benchmarks/gpu_maze16.sh, and come last here). Lane b (issue 37): the
+# 1 to 2 lane-hours a run that learns), then the Atari runs of lane b's list (each fits one
+# stretch, or two, and is banked), and fig5.10's 16x16 panel at the paper profile last
+# (iterative, then one-step, then base: 25 to 50 lane-hours a run, whose 2.8 GB checkpoint
+# survives only if the machine's home directory does for many stretches in a row, which it
+# did not on 2026-12-22, 12-23 and 12-24, so those runs are the borrowed GPU's,
+# benchmarks/gpu_maze16.sh). Lane b (issue 37): the
 # Atari runs at the quick profile (100k agent steps), claim 2's first, then the
 # sensitivity arm, then fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
-# resume from their checkpoints; a run the other lane holds is skipped. Stop a lane with
+# resume from their checkpoints; a run the other lane holds is skipped, so two lanes on
+# one list share it. Stop a lane with
 # SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL.
 #
 # Usage, with the project's virtualenv active:
@@ -51,19 +54,22 @@ run() {
 }
 echo "$(date -Is) lane $lane: code $(git -C "$code" rev-parse --short HEAD)," \
   "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" >> "$log"
+atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's
+  run fig5.8 --seeds 5 --profile quick &&
+  run fig5.9 --seeds 5 --profile quick &&
+  run fig5.7 --seeds 5 --profile quick &&
+  run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick &&
+  run fig5.12 --seeds 5 --profile quick &&
+  run fig5.13 --seeds 5 --profile quick
+}
 case $lane in
   a)
     run arm.locked --method one-step-locked --profile paper --seeds 5 &&
     run fig5.5 --profile paper --seeds 10 &&
+    atari &&
     run fig5.10 --env maze16 --method iterative --profile paper --seeds 5 &&
     run fig5.10 --env maze16 --method one-step --profile paper --seeds 5 &&
     run fig5.10 --env maze16 --method base --profile paper --seeds 5 ;;
-  b)
-    run fig5.8 --seeds 5 --profile quick &&
-    run fig5.9 --seeds 5 --profile quick &&
-    run fig5.7 --seeds 5 --profile quick &&
-    run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick &&
-    run fig5.12 --seeds 5 --profile quick &&
-    run fig5.13 --seeds 5 --profile quick ;;
+  b) atari ;;
   *) echo "lanes.sh: unknown lane '$lane' (valid: a, b)" >&2; exit 2 ;;
 esac
