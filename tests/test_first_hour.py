@@ -380,6 +380,7 @@ def test_the_html_verdict_table_gives_claim_1_its_reason(tmp_path):
     assert md.exit_code == 0, md.output
     claim1 = md.output.split("## Claim 1 ")[1].split("## Claim 2 ")[0]
     judged = next(ln for ln in claim1.splitlines() if ln.startswith("- maze8 time: "))[2:]
+    judged = judged.replace("**", "")  # the page sets the verdict in bold by markup, not stars
     assert why.startswith("maze8 time: one-step median ")
     assert "; difference one-step - base 95% CI [" in why
     assert judged.startswith(why.removesuffix("…")) and len(why) > 60
