@@ -195,11 +195,9 @@ def literal_block(
     return "\n".join(parts)
 
 
-def readme_block(
-    where: Path, results: store.Store, tables: list[str], claim1: list[tuple[str, str, str, str]]
-) -> str:
+def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str, str, str]]) -> str:
     """The README's results at the thesis's budgets: the verdicts of the maze claims,
-    the figures with their commands and oracle line, the compare tables."""
+    the figures with their commands and oracle line, a link to the compare tables."""
     done = [m for m in results.manifests() if m.status == "done" and m.reading == "eps-per-step"]
     count = {k: sum((m.env, m.method, m.profile) == k for m in done) for k in WANTED}
     n = sum(min(5, c) for c in count.values())
@@ -241,7 +239,9 @@ def readme_block(
         "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md)."
         + (f" Short of 5 seeds so far: {short}." if short else ""),
         "",
-        *[t.split("\n\n*")[0] + "\n" for t in tables if not t.startswith("\n")],
+        "The compare tables (`practice compare base one-step iterative`, per maze) are on "
+        "[docs/results.md](docs/results.md#the-paper-profile-issue-17).",
+        "",
     ]
     n, lit_state = literal_state(results)
     if n:
@@ -287,7 +287,7 @@ def main() -> None:
         tables.append(table + (f"\n\n*{env}: {missing}*" if missing else ""))
     results = store.Store(ROOT / where)
     claim1 = claim1_by_reading(results)  # the report's claim 1 under both readings, once
-    block = readme_block(where, results, tables, claim1)
+    block = readme_block(where, results, claim1)
     README.write_text(splice(README.read_text(), "gallery", block))
     text = PAGE.read_text()
     text = splice(text, "compare", "\n\n".join(tables))
