@@ -56,8 +56,8 @@ echo "$(date -Is) lane $lane: code $(git -C "$code" rev-parse --short HEAD)," \
   "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" >> "$log"
 atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's
   run fig5.8 --seeds 5 --profile quick &&
-  run fig5.9 --seeds 5 --profile quick &&
-  run fig5.7 --seeds 5 --profile quick &&
+  run fig5.7 --seeds 5 --profile quick &&  # before fig5.9: Breakout one-step s0 and s1 are
+  run fig5.9 --seeds 5 --profile quick &&  # checkpointed (2026-12-24), Freeway's s1-s4 not
   run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick &&
   run fig5.12 --seeds 5 --profile quick &&
   run fig5.13 --seeds 5 --profile quick
