@@ -12,6 +12,7 @@ nav:
   - Results: results.md
   - Look and share (HTML report, TensorBoard): look.md
   - Reproduction guide: reproduce.md
+  - Commands: commands.md
   - Performance: performance.md
   - Reliability and resume: reliability.md
   - Running on a cluster: cluster.md

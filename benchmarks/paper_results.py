@@ -196,8 +196,8 @@ def literal_block(
 
 
 def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str, str, str]]) -> str:
-    """The README's results at the thesis's budgets: the verdicts of the maze claims,
-    the figures with their commands and oracle line, a link to the compare tables."""
+    """The README's maze results at the thesis's budgets: the verdicts of the maze
+    claims, fig5.5 with its command, links to the rest (docs/results.md)."""
     done = [m for m in results.manifests() if m.status == "done" and m.reading == "eps-per-step"]
     count = {k: sum((m.env, m.method, m.profile) == k for m in done) for k in WANTED}
     n = sum(min(5, c) for c in count.values())
@@ -211,45 +211,28 @@ def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str,
             rows.append(
                 [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, str(c.verdict)]
             )
-    floor = {env: oracle.oracle_for(resolve(env, "base", prof)) for env, prof in COMPARED.items()}
-    figs = [
-        ("fig5.5", "maze8 base vs one-step at paper"),
-        ("fig5.10", "8x8 at paper, 16x16 at quick"),
-        ("fig6.1", "conv-3 activations, one-step seeds pooled"),
-    ]
-    drawn = [(f, words) for f, words in figs if (OUT / f"{f}.png").exists()]
     parts = [
-        f"**At the thesis's budgets** (issue 17; {state} runs banked in `{where}`, "
-        "default reading; the 16x16 panel at the quick profile, its paper cost being over "
-        "the 8-hour rule). `practice report --results-dir evidence/paper` judges:",
+        f"**Maze, at the thesis's budgets** ({state} runs banked in `{where}`, default "
+        "reading; fig5.10's 16x16 panel at the quick profile). "
+        f"`practice report --results-dir {where}` judges:",
         "",
         markdown.table(["claim", "figure", "the thesis says", "verdict"], rows),
         "",
     ]
-    for f, words in drawn:
-        parts += [f"`practice plot {f} --results-dir {where}` ({words}):", "",
-                  f"![{f} from {where}](docs/evidence/paper/{f}.png)", ""]  # fmt: skip
-    parts += [
-        f"The dashed line is the optimal policy's expected return under the same ε and move "
-        f"cap (`practice oracle fig5.10`): its 10-episode mean reaches 0 after "
-        f"{floor['maze8'].first_threshold_episode} episodes on 8x8 (paper) and "
-        f"{floor['maze16'].first_threshold_episode} on 16x16 (quick); one run of it, its own "
-        f"mean noisy, after {oracle.describe_passage(floor['maze8'].first_passage)} and "
-        f"{oracle.describe_passage(floor['maze16'].first_passage)}. Table 5.1: "
-        "[docs/evidence/paper/table5.1.md](docs/evidence/paper/table5.1.md)."
-        + (f" Short of 5 seeds so far: {short}." if short else ""),
-        "",
-        "The compare tables (`practice compare base one-step iterative`, per maze) are on "
-        "[docs/results.md](docs/results.md#the-paper-profile-issue-17).",
-        "",
-    ]
+    if (OUT / "fig5.5.png").exists():
+        parts += [f"`practice plot fig5.5 --results-dir {where}` (maze8, base against one-step; "
+                  "the dashed line is the optimal policy under the same ε):", "",
+                  f"![fig5.5 from {where}](docs/evidence/paper/fig5.5.png)", ""]  # fmt: skip
+    if short:
+        parts += [f"Short of 5 seeds so far: {short}.", ""]
     n, lit_state = literal_state(results)
     if n:
         lit = claim1[1][3]
         parts += [
             f"Under `{LITERAL}` (ε = 0.99^episode) fig5.5 at paper has {lit_state}; claim 1 "
-            f"under it: **{lit}**. [docs/results.md](docs/results.md#fig55-under-literal) "
-            "shows both readings side by side.",
+            f"under it: **{lit}** ([both readings](docs/results.md#fig55-under-literal)). "
+            "fig5.10, fig6.1, the oracle and the compare tables: "
+            "[docs/results.md](docs/results.md#the-paper-profile-issue-17).",
             "",
         ]
     return "\n".join(parts)

@@ -181,6 +181,20 @@ def test_report_section_judges_the_question_on_a_hand_made_store(tmp_path):
     assert "Mnih et al. 2015" in anchors and "normalization_utils.py" in anchors
 
 
+def test_report_section_counts_a_single_seed_in_the_singular(tmp_path):
+    from practicecli.thesis import report
+
+    results = Store(tmp_path / "r")
+    results.ensure_writable()
+    _write(results, "freeway", "one-step", 0, [0.0])
+    for seed in range(2):
+        _write(results, "freeway", "base", seed, [29.6])  # HNS 1 a game
+    text = report.build_report(results)
+    line = next(ln for ln in text.splitlines() if ln.startswith("- freeway: one-step mean"))
+    assert "one-step mean HNS 0.000 (1 seed), base 1.000 (2 seeds)" in line, line
+    assert line.endswith("→ **inconclusive (only 1 seed); the numbers lean: no**"), line
+
+
 def test_the_docs_anchors_table_is_the_modules():
     """docs/atari100k.md's anchors table says exactly what the report uses."""
     from pathlib import Path

@@ -199,7 +199,7 @@ def question_lines(results: Store) -> list[str]:
         n_a, n_b = int(np.isfinite(a).sum()), int(np.isfinite(b).sum())
         verdict = question_verdict(lo, hi, n_a, n_b)
         out.append(
-            f"- {game}: one-step mean HNS {_f(sa)} ({n_a} seeds), base {_f(sb)} ({n_b} seeds); "
+            f"- {game}: one-step mean HNS {_f(sa)} ({_seeds(n_a)}), base {_f(sb)} ({_seeds(n_b)}); "
             f"difference 95% CI [{_f(lo)}, {_f(hi)}], margin {MARGIN_HNS} → **{verdict}**"
         )
     if not any_game:
@@ -220,6 +220,10 @@ def question_lines(results: Store) -> list[str]:
     else:
         out += ["", "Sensitivity arm (`one-step-practice4x`): runs missing."]
     return [*out, "", *anchors_lines(results)]
+
+
+def _seeds(n: int) -> str:
+    return f"{n} seed" if n == 1 else f"{n} seeds"
 
 
 def _f(v: float) -> str:
