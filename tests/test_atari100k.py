@@ -206,3 +206,31 @@ def test_the_docs_anchors_table_is_the_modules():
         want = [atari100k.RANDOM[game], atari100k.HUMAN[game], atari100k.DOPAMINE_DQN_250K[game]]
         want += [atari100k.PUBLISHED[m][game][0] for m in atari100k.PUBLISHED]
         assert [float(c) for c in cells] == want, game
+
+
+def test_compare_labels_atari_runs_by_the_reading_they_ran_under(tmp_path):
+    """The named readings change the maze only: on Atari two --reading give one group
+    (not the same runs twice), and a missing method's row says `literal`, as its runs
+    will, not the default maze reading."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from practicecli.cli import app
+
+    banked = Path(__file__).parent.parent / "evidence" / "atari100k" / "runs"
+    r = tmp_path / "r"
+    for d in sorted(banked.glob("pong-base-*")):  # the 5 banked Pong base runs
+        shutil.copytree(d, r / "runs" / d.name)
+    res = CliRunner().invoke(app, ["compare", "base", "one-step", "--env", "pong",
+                                   "--results-dir", str(r), "--reading", "eps-per-step",
+                                   "--reading", "literal", "--format", "json"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.output)
+    assert [(x["method"], x["reading"], x["seeds"]) for x in rows] == [
+        ("base", "literal", 5),
+        ("one-step", "literal", 0),
+    ]
+    assert rows[1]["missing"] is True and "--method one-step" in rows[1]["command"]

@@ -163,7 +163,11 @@ def _find_compare_runs(
             "compare", "compare", "reward", (experiments.Panel(e, tuple(methods)),)
         )
         groups = []
+        labels: set[str] = set()
         for r in reading_list:
+            if r.label_for(e) in labels:  # readings that leave this env alone: one group
+                continue
+            labels.add(r.label_for(e))
             fr = analysis.load_figure_runs(results, fig, profile, overrides, reading=r)
             runs = [fr.runs[(e, m)] for m in methods if (e, m) in fr.runs]
             missing = {
@@ -271,7 +275,7 @@ def compare(
             for g, ms in zip(groups, metrics_by_env[e], strict=True):
                 all_rows += _metrics_rows(ms)
                 all_rows += [
-                    {"env": e, "method": m, "reading": g.reading.name, "seeds": 0,
+                    {"env": e, "method": m, "reading": g.reading.label_for(e), "seeds": 0,
                      "missing": True, "command": cmd}
                     for m, cmd in g.missing.items()
                 ]  # fmt: skip
@@ -340,7 +344,7 @@ def _print_compare_table(
             why = (
                 f"missing: make it with `{cmd}`" if cmd else f"missing: no figure runs it on {env}"
             )
-            body.append([method, g.reading.name, "0", why] + ["-"] * (len(headers) - 4))
+            body.append([method, g.reading.label_for(env), "0", why] + ["-"] * (len(headers) - 4))
     title = f"{env} (profile {prof}; threshold {thr:g} on the {window} moving average)"
     if fmt == "markdown":
         sys.stdout.write(f"**{title}**\n\n" + markdown.table(headers, body) + "\n")
