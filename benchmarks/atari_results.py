@@ -1,0 +1,159 @@
+"""Issue 37's state from the banked Atari runs, into the documentation.
+
+    python benchmarks/atari_results.py [STORE]     # STORE: default evidence/atari100k
+
+Counts what is banked against what the issue asks for (the runs of fig5.7-5.9, fig5.12
+and fig5.13 at the quick profile, seeds 0-4, and the sensitivity arm's 3 seeds: 53 runs),
+and writes, from the store alone:
+
+- between ``<!-- atari runs: begin/end -->`` of docs/results.md: every banked run (its
+  wall time and CPUs from the manifest, the practice and RL phases' own clocks, games,
+  the mean raw score of the last 100 training games, the final evaluation's mean) and
+  what is left, per arm;
+- between ``<!-- atari gallery: begin/end -->`` of the README: how many runs are banked,
+  and the project's 100k question per game as ``practice report`` judges it.
+
+Nothing is typed in by hand. The figures themselves are drawn by ``practice plot``
+(docs/results.md gives each command).
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from practicecli.results import markdown, store
+from practicecli.thesis import atari100k, experiments
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGE = ROOT / "docs" / "results.md"
+README = ROOT / "README.md"
+SEEDS = 5
+FIGURES = ("fig5.8", "fig5.7", "fig5.9", "fig5.12", "fig5.13")
+ARM = ("breakout", "one-step-practice4x")  # the sensitivity arm
+
+
+def wanted() -> dict[tuple[str, str], int]:
+    """(game, method) -> seeds the issue asks for, in the lanes' order."""
+    out: dict[tuple[str, str], int] = {}
+    for fig in FIGURES:
+        for key in experiments.FIGURES[fig].run_keys():
+            out.setdefault(key, SEEDS)
+    out[ARM] = atari100k.SENSITIVITY_SEEDS
+    return out
+
+
+def banked(results: store.Store) -> dict[tuple[str, str], list[store.Manifest]]:
+    """The finished quick runs of each wanted (game, method), seeds below the count asked."""
+    want = wanted()
+    out: dict[tuple[str, str], list[store.Manifest]] = {k: [] for k in want}
+    for m in results.manifests():
+        key = (m.env, m.method)
+        if m.status == "done" and m.profile == "quick" and key in want and m.seed < want[key]:
+            out[key].append(m)
+    return {k: sorted(v, key=lambda m: m.seed) for k, v in out.items()}
+
+
+def duration(seconds: float) -> str:
+    h, rest = divmod(round(seconds), 3600)
+    return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
+
+
+def run_row(m: store.Manifest) -> list[object]:
+    assert m.dir is not None
+    rows = store.RunDir(m.dir).episodes()
+    train = rows[rows["kind"] == "train"]
+    evals = rows[rows["kind"] == "eval"]["return"].to_numpy(dtype=float)
+    wall = m.counters.phase_wall_s or {}
+    practice = sum(v for k, v in wall.items() if k in ("collect", "practice"))
+    last = train["return"].to_numpy(dtype=float)[-100:]
+    return [
+        m.env, m.method, m.seed, duration(m.wall_s), " and ".join(m.cpus()) or "not recorded",
+        duration(practice) if practice else "-", duration(wall.get("train", 0.0)), len(train),
+        f"{last.mean():.2f}" if len(last) else "-",
+        f"{evals.mean():.2f} ({len(evals)})" if len(evals) else "-",
+    ]  # fmt: skip
+
+
+def counts(results: store.Store) -> tuple[int, int, dict[tuple[str, str], list[store.Manifest]]]:
+    have = banked(results)
+    n = sum(len(v) for v in have.values())
+    return n, sum(wanted().values()), have
+
+
+def runs_block(results: store.Store) -> str:
+    n, total, have = counts(results)
+    rows = [run_row(m) for ms in have.values() for m in ms]
+    headers = ["game", "method", "seed", "wall time", "CPU", "collect + practice", "RL + eval",
+               "games", "last-100 mean", "eval mean (games)"]  # fmt: skip
+    left = []
+    for (g, m), want in wanted().items():
+        missing = sorted(set(range(want)) - {r.seed for r in have[(g, m)]})
+        if missing:
+            left.append(f"{g}/{m} seed{'s' if len(missing) > 1 else ''} "
+                        + ", ".join(map(str, missing)))  # fmt: skip
+    parts = [
+        f"**{n} of {total} runs banked** in `evidence/atari100k` (the runs of fig5.7-5.9, "
+        f"fig5.12 and fig5.13, seeds 0-{SEEDS - 1}, and the sensitivity arm "
+        f"`{ARM[1]}` on {ARM[0]}, seeds 0-{atari100k.SENSITIVITY_SEEDS - 1}). "
+        + (f"Left: {'; '.join(left)}." if left else "Complete."),
+        "",
+        "Every banked run (`python benchmarks/atari_results.py`, from each run's manifest "
+        "and rows; the phases' times are their own clocks, the wall time the run's across "
+        "its sessions; one torch thread each, mostly two runs side by side on 2 cores):",
+        "",
+        markdown.table(headers, rows),
+    ]
+    return "\n".join(parts)
+
+
+def readme_block(results: store.Store) -> str:
+    from practicecli.thesis import report
+
+    n, total, _ = counts(results)
+    text = report.build_report(results)
+    section = text[text.index("## The project's question") :]
+    answers = []
+    for game in atari100k.GAMES:
+        line = next((ln for ln in section.splitlines() if ln.startswith(f"- {game}:")), "")
+        verdict = re.search(r"→ \*\*(.+?)\*\*$", line)
+        if verdict:
+            answers.append(f"{game} **{verdict.group(1)}**")
+        else:
+            answers.append(f"{game}: runs missing")
+    return "\n".join([
+        "**Atari, at 100k agent steps** (the `quick` profile: the Atari 100k benchmark's "
+        "budget, 1/20 of the thesis's; [what 100k can and cannot show](docs/atari100k.md)). "
+        f"{n} of the {total} runs are banked in `evidence/atari100k` "
+        "([which](docs/results.md#atari-at-100k-agent-steps-issue-37-in-progress)); "
+        "`practice report --results-dir evidence/atari100k` judges the Atari claims "
+        "(inconclusive at this budget, as declared) and the project's own question, whether "
+        f"one-step practice raises DQN's score at 100k steps: {'; '.join(answers)}. Our "
+        "scores sit beside Random, Human, Dopamine's DQN, DER, DrQ(ε) and SPR in its anchors "
+        "table.",
+    ])  # fmt: skip
+
+
+def splice(text: str, name: str, body: str) -> str:
+    begin, end = f"<!-- atari {name}: begin -->", f"<!-- atari {name}: end -->"
+    if begin not in text:
+        raise SystemExit(f"no '{begin}' line")
+    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
+    return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
+
+
+def main() -> None:
+    where = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "evidence" / "atari100k"
+    results = store.Store(where)
+    np.seterr(all="ignore")
+    PAGE.write_text(splice(PAGE.read_text(), "runs", runs_block(results)))
+    README.write_text(splice(README.read_text(), "gallery", readme_block(results)))
+    n, total, _ = counts(results)
+    print(f"{n} of {total} runs banked; wrote {PAGE.relative_to(ROOT)} and README.md")
+
+
+if __name__ == "__main__":
+    main()
