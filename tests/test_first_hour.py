@@ -318,6 +318,35 @@ def test_store_rates_take_runs_of_this_cpu_and_bring_workers_to_alone(tmp_path, 
     assert got["source"] == f"median of 3 finished runs in {results.root}"
 
 
+def test_calibrate_without_measuring_learns_from_the_runs_of_this_cpu(tmp_path, copy_smoke_runs):
+    """`--no-measure` times nothing: the rates are the store's finished runs' own clocks
+    (runs of this CPU only), and a store without such runs is a one-line error that
+    writes no cache."""
+    from practicecli.results import store
+
+    env = {"PRACTICE_RATES_CACHE": str(tmp_path / "cache.json"), "PRACTICE_RATES": ""}
+    store.Store(tmp_path / "none").ensure_writable()  # a store, but with no runs
+    empty = invoke("bench", "calibrate", "--no-measure", "--results-dir", tmp_path / "none",
+                   env=env)  # fmt: skip
+    assert empty.exit_code == 1, empty.output
+    assert empty.output.startswith("error: --no-measure: no finished runs made on this CPU")
+    assert not (tmp_path / "cache.json").exists()
+    copy_smoke_runs(tmp_path / "R", ("base",))
+    r = invoke("bench", "calibrate", "--no-measure", "--json", "--results-dir", tmp_path / "R",
+               env=env)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "measured " not in r.output  # nothing was timed
+    body = json.loads(next(ln for ln in r.output.splitlines() if ln.startswith("{")))
+    sources = {(x["kind"], x["env"]): x["source"] for x in body["rates"]}
+    assert sources[("seconds_per_env_step", "maze8")] == (
+        f"median of 1 finished run in {tmp_path / 'R'}"
+    )
+    assert ("seconds_per_collect_step", "-") not in sources  # a measurement's only
+    other = invoke("bench", "calibrate", "--no-measure", "--env", "pong", "--results-dir",
+                   tmp_path / "R", env=env)  # fmt: skip
+    assert other.exit_code == 1 and "for --env pong" in other.output, other.output
+
+
 @pytest.mark.slow
 def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy_smoke_runs):
     """Item 3 through the CLI: `practice bench calibrate --env maze8` writes this

@@ -26,7 +26,7 @@ from practicecli.cli.common import (
     handle,
     out,
 )
-from practicecli.errors import UsageError
+from practicecli.errors import PracticeError, UsageError
 from practicecli.run import costs
 
 bench_app = typer.Typer(
@@ -251,6 +251,15 @@ def bench_calibrate(
     env: Annotated[
         list[str] | None, typer.Option("--env", help="Only these environments (repeatable).")
     ] = None,
+    measure: Annotated[
+        bool,
+        typer.Option(
+            "--measure/--no-measure",
+            help="--no-measure: learn only from the finished runs of --results-dir (no "
+            "timing of its own: for a machine busy with runs, whose short measurement would "
+            "be slowed by them and slow them).",
+        ),
+    ] = True,
     device: DeviceOpt = "auto",
     as_json: JsonOpt = False,
 ) -> None:
@@ -272,8 +281,11 @@ def bench_calibrate(
     if results_dir is not None:
         existing_store(results_dir, "--results-dir")
     before = costs.rates()
-    measured = bench.calibrate(resolve_device(device), atari, note=lambda m: err.print(
-        f"measured {m}", markup=False, highlight=False), envs=env)  # fmt: skip
+    if measure:
+        measured = bench.calibrate(resolve_device(device), atari, note=lambda m: err.print(
+            f"measured {m}", markup=False, highlight=False), envs=env)  # fmt: skip
+    else:
+        measured = []
     today = time.strftime("%Y-%m-%d")
     key = costs.machine_key()
     entries: dict[str, Any] = {}
@@ -293,6 +305,18 @@ def bench_calibrate(
         if lengths:
             from_runs["steps_per_episode"] = costs.episode_entries(lengths, str(root))
             entries.setdefault("steps_per_episode", {}).update(from_runs["steps_per_episode"])
+    if env:  # --env: the store's runs of other environments do not count either
+        for kind in ("seconds_per_env_step", "seconds_per_practice_step", "steps_per_episode"):
+            if kind in entries:  # steps_per_episode's keys are env@cap[@reading]
+                entries[kind] = {k: v for k, v in entries[kind].items() if k.split("@")[0] in env}
+        entries = {k: v for k, v in entries.items() if v}
+    if not measure and not entries:
+        cpu = describe_cpu(*cpu_info())
+        raise PracticeError(
+            f"--no-measure: no finished runs made on this CPU ({cpu}) in {root}"
+            + (f" for --env {', '.join(env)}" if env else "")
+            + "; name a store that has some with --results-dir, or measure (drop --no-measure)"
+        )
     path = costs.save_machine_rates(entries)
     rows = []
     for kind, value in entries.items():
