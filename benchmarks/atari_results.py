@@ -62,6 +62,14 @@ def duration(seconds: float) -> str:
     return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
 
 
+def cpus(m: store.Manifest) -> str:
+    """The CPUs of a run's sessions, each once, with its family and model where the
+    session recorded them (sessions since 2026-12-24)."""
+    named = [str(s.get("cpu", "?")) + (f", {s['cpu_id']}" if s.get("cpu_id") else "")
+             for s in m.sessions]  # fmt: skip
+    return " and ".join(dict.fromkeys(named)) or "not recorded"
+
+
 def run_row(m: store.Manifest) -> list[object]:
     assert m.dir is not None
     rows = store.RunDir(m.dir).episodes()
@@ -71,7 +79,7 @@ def run_row(m: store.Manifest) -> list[object]:
     practice = sum(v for k, v in wall.items() if k in ("collect", "practice"))
     last = train["return"].to_numpy(dtype=float)[-100:]
     return [
-        m.env, m.method, m.seed, duration(m.wall_s), " and ".join(m.cpus()) or "not recorded",
+        m.env, m.method, m.seed, duration(m.wall_s), cpus(m),
         duration(practice) if practice else "-", duration(wall.get("train", 0.0)), len(train),
         f"{last.mean():.2f}" if len(last) else "-",
         f"{evals.mean():.2f} ({len(evals)})" if len(evals) else "-",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 from practicecli.results import provenance
 
@@ -26,6 +27,12 @@ def test_sessions_split_a_runs_wall_time_by_process():
         r"\d{4}-\d\d-\d\dT[\d:]{8}[+-]\d{4}", s["started"]
     )
     assert {"torch", "gymnasium", "python"} <= set(provenance.versions())
+    # the family and model numbers, read back from /proc/cpuinfo's first processor
+    text = Path("/proc/cpuinfo").read_text().split("\n\n")[0]
+    fields = dict(ln.split(":", 1) for ln in text.splitlines() if ":" in ln)
+    fields = {k.strip(): v.strip() for k, v in fields.items()}
+    want = f"family {fields['cpu family']} model {fields['model']}"
+    assert provenance.cpu_id() == want and s["cpu_id"] == want
 
 
 def test_a_session_on_cuda_names_its_gpu(monkeypatch):

@@ -78,6 +78,26 @@ def describe_cpu(model: str, flags: frozenset[str]) -> str:
     return f"{model} ({', '.join(isa)})" if isa else model
 
 
+def cpu_id() -> str | None:
+    """The CPU's family and model numbers, as /proc/cpuinfo gives them ("family 25 model
+    1"): what tells two CPUs of one model name apart (an AMD EPYC of family 23 is a Zen 1
+    or 2, of family 25 a Zen 3 or 4, at very different speeds). None where unknown."""
+    found: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() in ("cpu family", "model") and key.strip() not in found:
+                    found[key.strip()] = value.strip()
+                if len(found) == 2 or not line.strip():
+                    break
+    except OSError:
+        return None
+    if len(found) < 2:
+        return None
+    return f"family {found['cpu family']} model {found['model']}"
+
+
 def cpu() -> str:
     """This machine's CPU in a few words (``describe_cpu``)."""
     return describe_cpu(*cpu_info())
@@ -91,6 +111,8 @@ def session(wall_s_before: float, device: str = "cpu") -> dict[str, object]:
         "cpu": cpu(), "commit": git_commit(), "started": now(),
         "wall_s_before": round(wall_s_before, 3),
     }  # fmt: skip
+    if cpu_id() is not None:
+        out["cpu_id"] = cpu_id()
     if device.startswith("cuda"):
         import torch
 
