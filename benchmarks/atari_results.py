@@ -57,11 +57,6 @@ def banked(results: store.Store) -> dict[tuple[str, str], list[store.Manifest]]:
     return {k: sorted(v, key=lambda m: m.seed) for k, v in out.items()}
 
 
-def duration(seconds: float) -> str:
-    h, rest = divmod(round(seconds), 3600)
-    return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
-
-
 def cpus(m: store.Manifest) -> str:
     """The CPUs of a run's sessions, each once, with its family and model where the
     session recorded them (sessions since 2026-12-24)."""
@@ -79,8 +74,9 @@ def run_row(m: store.Manifest) -> list[object]:
     practice = sum(v for k, v in wall.items() if k in ("collect", "practice"))
     last = train["return"].to_numpy(dtype=float)[-100:]
     return [
-        m.env, m.method, m.seed, duration(m.wall_s), cpus(m),
-        duration(practice) if practice else "-", duration(wall.get("train", 0.0)), len(train),
+        m.env, m.method, m.seed, markdown.clock(m.wall_s), cpus(m),
+        markdown.clock(practice) if practice else "-", markdown.clock(wall.get("train", 0.0)),
+        len(train),
         f"{last.mean():.2f}" if len(last) else "-",
         f"{evals.mean():.2f} ({len(evals)})" if len(evals) else "-",
     ]  # fmt: skip
@@ -145,20 +141,12 @@ def readme_block(results: store.Store) -> str:
     ])  # fmt: skip
 
 
-def splice(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- atari {name}: begin -->", f"<!-- atari {name}: end -->"
-    if begin not in text:
-        raise SystemExit(f"no '{begin}' line")
-    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
-    return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
-
-
 def main() -> None:
     where = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "evidence" / "atari100k"
     results = store.Store(where)
     np.seterr(all="ignore")
-    PAGE.write_text(splice(PAGE.read_text(), "runs", runs_block(results)))
-    README.write_text(splice(README.read_text(), "gallery", readme_block(results)))
+    PAGE.write_text(markdown.splice(PAGE.read_text(), "atari runs", runs_block(results)))
+    README.write_text(markdown.splice(README.read_text(), "atari gallery", readme_block(results)))
     n, total, _ = counts(results)
     print(f"{n} of {total} runs banked; wrote {PAGE.relative_to(ROOT)} and README.md")
 

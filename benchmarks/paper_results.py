@@ -25,7 +25,6 @@ session notes and are marked as such.
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -63,11 +62,6 @@ def practice(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
 
 
-def duration(seconds: float) -> str:
-    h, rest = divmod(round(seconds), 3600)
-    return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
-
-
 def runs_table(results: store.Store) -> str:
     rows = []
     for m in sorted(results.manifests(), key=lambda m: (m.env, m.reading, m.method, m.seed)):
@@ -75,10 +69,14 @@ def runs_table(results: store.Store) -> str:
         before = float(m.sessions[0]["wall_s_before"]) if m.sessions else m.wall_s
         cpus = " and ".join(m.cpus())
         if before > 0 and cpus == noted:  # begun before manifests recorded sessions
-            cpus = f"{cpus} (the first {duration(before)} from the session notes)"
+            cpus = f"{cpus} (the first {markdown.clock(before)} from the session notes)"
         elif before > 0:
             earlier = f"{noted} (session notes)" if noted != "not recorded" else noted
-            cpus = f"{earlier} for the first {duration(before)}, then {cpus}" if cpus else earlier
+            cpus = (
+                f"{earlier} for the first {markdown.clock(before)}, then {cpus}"
+                if cpus
+                else earlier
+            )
         time_, final = "", ""
         runs = analysis.load_method_runs(results, m.run_spec(), [m.seed])
         if runs is not None and m.status == "done":
@@ -92,7 +90,7 @@ def runs_table(results: store.Store) -> str:
             commit = f"not recorded, then {commit}"
         rows.append(
             [m.env, m.method, f"`{m.reading}`", m.profile, m.seed, m.status,
-             duration(m.wall_s), cpus, commit, time_, final]
+             markdown.clock(m.wall_s), cpus, commit, time_, final]
         )  # fmt: skip
     headers = ["env", "method", "reading", "profile", "seed", "status", "wall time", "CPU",
                "code", "episodes to 0", "final return"]  # fmt: skip
@@ -238,14 +236,6 @@ def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str,
     return "\n".join(parts)
 
 
-def splice(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- paper {name}: begin -->", f"<!-- paper {name}: end -->"
-    if begin not in text:
-        raise SystemExit(f"no '{begin}' line")
-    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
-    return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
-
-
 def main() -> None:
     where = Path(sys.argv[1]).resolve() if len(sys.argv) > 1 else ROOT / "evidence" / "paper"
     if where.is_relative_to(ROOT):  # the page names the store as a reader's checkout has it
@@ -271,11 +261,11 @@ def main() -> None:
     results = store.Store(ROOT / where)
     claim1 = claim1_by_reading(results)  # the report's claim 1 under both readings, once
     block = readme_block(where, results, claim1)
-    README.write_text(splice(README.read_text(), "gallery", block))
+    README.write_text(markdown.splice(README.read_text(), "paper gallery", block))
     text = PAGE.read_text()
-    text = splice(text, "compare", "\n\n".join(tables))
-    text = splice(text, "runs", runs_table(results))
-    text = splice(text, "literal", literal_block(where, results, claim1))
+    text = markdown.splice(text, "paper compare", "\n\n".join(tables))
+    text = markdown.splice(text, "paper runs", runs_table(results))
+    text = markdown.splice(text, "paper literal", literal_block(where, results, claim1))
     PAGE.write_text(text)
     r = practice("report", "--results-dir", str(where), "--output", str(OUT / "report.md"))
     print(r.stdout.strip() or r.stderr.strip())

@@ -21,6 +21,7 @@ from typing import Any
 from practicecli.errors import PracticeError
 from practicecli.look import figures, origin
 from practicecli.results import provenance, store
+from practicecli.run.progress import fmt_duration
 from practicecli.specs import readings
 from practicecli.specs.readings import Reading
 from practicecli.thesis import experiments, report
@@ -153,7 +154,7 @@ def inventory_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
         for m in ms:
             status[m.status] = status.get(m.status, 0) + 1
         walls = sorted(float(m.wall_s or 0.0) for m in ms)
-        wall = f"{_duration(walls[len(walls) // 2])} median, {_duration(sum(walls))} in all"
+        wall = f"{fmt_duration(walls[len(walls) // 2])} median, {fmt_duration(sum(walls))} in all"
         commits = sorted({(m.git_commit or "unknown")[:7] for m in ms})
         cpus = list(dict.fromkeys(c for m in ms for c in m.cpus())) or ["not recorded"]
         rows.append(
@@ -170,14 +171,6 @@ def inventory_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:
             ]
         )
     return rows
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 90:
-        return f"{seconds:.0f} s"
-    if seconds < 5400:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
 
 
 def version_rows(manifests: Sequence[store.Manifest]) -> list[list[str]]:

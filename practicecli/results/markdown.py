@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 
 
@@ -15,3 +16,19 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[object]]) -> str:
 
     body = [line(r) for r in rows]
     return "\n".join([line(headers), "|" + " --- |" * len(headers), *body]) + "\n"
+
+
+def splice(text: str, tag: str, body: str) -> str:
+    """``text`` with what lies between its lines ``<!-- TAG: begin -->`` and
+    ``<!-- TAG: end -->`` replaced by ``body`` (the documentation's generated blocks)."""
+    begin, end = f"<!-- {tag}: begin -->", f"<!-- {tag}: end -->"
+    if begin not in text or end not in text:
+        raise ValueError(f"no '{begin}' ... '{end}' lines")
+    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
+    return pattern.sub(lambda _: f"{begin}\n{body.strip()}\n{end}", text)
+
+
+def clock(seconds: float) -> str:
+    """A wall time for a table: "2 h 05 min", "37 min 56 s"."""
+    h, rest = divmod(round(seconds), 3600)
+    return f"{h} h {rest // 60:02d} min" if h else f"{rest // 60} min {rest % 60:02d} s"
