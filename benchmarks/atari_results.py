@@ -34,6 +34,7 @@ README = ROOT / "README.md"
 SEEDS = 5
 FIGURES = ("fig5.8", "fig5.7", "fig5.9", "fig5.12", "fig5.13")
 ARM = ("breakout", "one-step-practice4x")  # the sensitivity arm
+JUDGED = (2, 3, 5, 6)  # the Atari claims (claim 7's Breakout half: with fig6.1, in one report)
 
 
 def wanted() -> dict[tuple[str, str], int]:
@@ -128,16 +129,20 @@ def readme_block(results: store.Store) -> str:
             answers.append(f"{game} **{verdict.group(1)}**")
         else:
             answers.append(f"{game}: runs missing")
+    rows = [[c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, str(c.verdict)]
+            for c in report.assess(results) if c.claim.number in JUDGED]  # fmt: skip
     return "\n".join([
         "**Atari, at 100k agent steps** (the `quick` profile: the Atari 100k benchmark's "
         "budget, 1/20 of the thesis's; [what 100k can and cannot show](docs/atari100k.md)). "
         f"{n} of the {total} runs are banked in `evidence/atari100k` "
-        "([which](docs/results.md#atari-at-100k-agent-steps-issue-37-in-progress)); "
-        "`practice report --results-dir evidence/atari100k` judges the Atari claims "
-        "(inconclusive at this budget, as declared) and the project's own question, whether "
-        f"one-step practice raises DQN's score at 100k steps: {'; '.join(answers)}. Our "
-        "scores sit beside Random, Human, Dopamine's DQN, DER, DrQ(ε) and SPR in its anchors "
-        "table.",
+        "([which](docs/results.md#atari-at-100k-agent-steps-issue-37-in-progress)). "
+        "`practice report --results-dir evidence/atari100k` judges the Atari claims, "
+        "inconclusive at this budget as declared:",
+        "",
+        markdown.table(["claim", "figure", "the thesis says", "verdict"], rows),
+        "The project's own question, whether one-step practice raises DQN's score at 100k "
+        f"steps: {'; '.join(answers)}. Our scores sit beside Random, Human, Dopamine's DQN, "
+        "DER, DrQ(ε) and SPR in the report's anchors table.",
     ])  # fmt: skip
 
 
