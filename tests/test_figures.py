@@ -123,4 +123,9 @@ def test_an_atari_curve_is_drawn_where_every_seed_has_a_value(tmp_path):
     spec = resolve("pong", "base", "quick")
     assert figures._setting_words(spec) == "100k agent steps"  # in the panel's title
     assert figures._setting_words(resolve("pong", "base", "paper")) == "2M agent steps"
+    # the named readings change the maze only: an Atari figure's runs are `literal`,
+    # whatever reading is asked for (the default, here), as their manifests say
+    drawn = figures.draw(fig, results, tmp_path / "figs", "quick", {}, None)
+    assert drawn.profile == "quick"
+    assert "| reading | literal |" in (tmp_path / "figs" / "fig5.8.md").read_text()
     assert figures._setting_words(resolve("maze8", "base", "paper")) == "reading eps-per-step"

@@ -124,7 +124,7 @@ def draw_epsilon(
         n_seeds=n_seeds,
     )
     fig.suptitle(fig_def.title, fontsize=10)
-    origin = origin_of(results, fr.profile, reading, Look(), used)
+    origin = origin_of(results, fr.profile, reading, Look(), used, envs=fig_def.envs())
     saved = save(fig, figures_dir, file_name(fig_def, reading), origin, look)
     return Drawn(fig_def.id, saved, fr.profile, used)
 
@@ -230,7 +230,7 @@ def draw_activations(
         "For one-step the dense layer (fc) is never transferred, so its low similarity "
         "holds by construction.",
     ]
-    origin = origin_of(results, fr.profile, reading, None, used)
+    origin = origin_of(results, fr.profile, reading, None, used, envs=fig_def.envs())
     saved = save(fig, figures_dir, name, origin, look, md=md)
     return Drawn(fig_def.id, saved, fr.profile, used)
 
@@ -302,7 +302,7 @@ def draw_reward(
             if len(lows):
                 ax.set_ylim(bottom=max(float(np.min(lows)), -600.0), top=40.0)
     fig.suptitle(fig_def.title, fontsize=10)
-    origin = origin_of(results, fr.profile, reading, look, used)
+    origin = origin_of(results, fr.profile, reading, look, used, envs=fig_def.envs())
     name = file_name(fig_def, reading) + look.suffix()
     return Drawn(fig_def.id, save(fig, figures_dir, name, origin, look), fr.profile, used)
 
@@ -400,7 +400,7 @@ def draw_table(
     name = file_name(fig_def, reading)
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(rows) + 1))
     plots.plot_table(ax, rows, ("Hyperparameter", "Value"), title)
-    origin = origin_of(results, used_profile, reading)
+    origin = origin_of(results, used_profile, reading, envs=[spec.env.id])
     saved = save(fig, figures_dir, name, origin, look, md=md, exts=("png",))
     return Drawn(fig_def.id, saved, used_profile, {})
 

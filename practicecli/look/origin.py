@@ -6,6 +6,7 @@ figure drawn from another store or profile (``check_replace``)."""
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,16 +79,22 @@ def origin_of(
     reading: Reading | str | None,
     look: Look | None = None,
     seeds: dict[str, int] | None = None,
+    envs: Sequence[str] = (),
 ) -> Origin:
+    """Where a figure was drawn from. ``envs``: the figure's environments; where the
+    reading changes none of them (the named readings change the maze only) the runs are
+    labelled ``literal``, as their manifests are, not with the reading asked for."""
     from practicecli import __version__
     from practicecli.results import provenance
     from practicecli.specs import readings
 
     commit = provenance.git_commit()
+    r = readings.get(reading)
+    labels = {r.label_for(e) for e in envs}
     return Origin(
         store=None if results is None else str(results.root),
         profile=profile,
-        reading=readings.get(reading).name,
+        reading=labels.pop() if len(labels) == 1 else r.name,
         commit=commit[:12] if commit else f"practicecli {__version__} (not a git checkout)",
         look=look.words() if look is not None else "",
         seeds=", ".join(f"{k} {n}" for k, n in (seeds or {}).items()),

@@ -43,6 +43,10 @@ class Figure:
     # tables: the environments whose runs the table describes (default: its panel's)
     describes: tuple[str, ...] = ()
 
+    def envs(self) -> list[str]:
+        """Its panels' environments, in order, without repeats."""
+        return list(dict.fromkeys(p.env for p in self.panels))
+
     def run_keys(self) -> list[tuple[str, str]]:
         """(env, method) pairs, in drawing order, without repeats."""
         keys: list[tuple[str, str]] = []
