@@ -192,6 +192,11 @@ def test_everything_from_smoke_runs(cli, tmp_path, copy_smoke_runs):
     for fid in experiments.FIGURES:
         assert (figs / f"{fid}.png").stat().st_size > 5_000, fid
     assert (figs / "table5.2.md").exists() and (figs / "fig6.2.md").exists()
+    # the Atari activations figure names its budget, as the reward panels do (smoke: 400)
+    assert (
+        "(profile smoke, 400 agent steps, 2 one-step seeds)"
+        in (figs / "fig6.2.md").read_text().splitlines()[0]
+    )
 
     r = cli("report", "--results-dir", res)
     assert r.exit_code == 0, r.output

@@ -173,7 +173,7 @@ def draw_activations(
     ref = pooled.reference_share()
     lines = [
         f"{panel.env}, one-step, {len(one.seeds)} seed{'' if len(one.seeds) == 1 else 's'} pooled",
-        f"profile {fr.profile}, reading {one.spec.reading}",
+        f"profile {fr.profile}, {_setting_words(one.spec)}",
         "",
         "conv-3 filter i vs filter i over",
         f"{len(similarity.states_of(one.spec, first.seed))} states, mean map removed:",
@@ -198,8 +198,8 @@ def draw_activations(
     name = file_name(fig_def, reading)
     used = {f"{panel.env}/one-step": len(one.seeds)}
     md = [
-        f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, reading "
-        f"{one.spec.reading}, {len(one.seeds)} one-step seed{'' if len(one.seeds) == 1 else 's'})",
+        f"# {fig_def.source}: {fig_def.title} (profile {fr.profile}, {_setting_words(one.spec)}, "
+        f"{len(one.seeds)} one-step seed{'' if len(one.seeds) == 1 else 's'})",
         "",
         markdown.table(
             [
