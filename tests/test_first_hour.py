@@ -338,13 +338,55 @@ def test_calibrate_without_measuring_learns_from_the_runs_of_this_cpu(tmp_path, 
     assert "measured " not in r.output  # nothing was timed
     body = json.loads(next(ln for ln in r.output.splitlines() if ln.startswith("{")))
     sources = {(x["kind"], x["env"]): x["source"] for x in body["rates"]}
+    from practicecli.results.provenance import cpu_id
+
+    exact = "of this family and model " if cpu_id() else ""  # the run was made here
     assert sources[("seconds_per_env_step", "maze8")] == (
-        f"median of 1 finished run in {tmp_path / 'R'}"
+        f"median of 1 finished run {exact}in {tmp_path / 'R'}"
     )
     assert ("seconds_per_collect_step", "-") not in sources  # a measurement's only
     other = invoke("bench", "calibrate", "--no-measure", "--env", "pong", "--results-dir",
                    tmp_path / "R", env=env)  # fmt: skip
     assert other.exit_code == 1 and "for --env pong" in other.output, other.output
+
+
+def test_store_rates_prefer_runs_of_this_family_and_model(tmp_path):
+    """One CPU name covers CPUs twice apart (EPYC family 23 and 25): where runs recorded
+    this family and model, only they count; another family's never; runs from before
+    the record only where no exact run gives the rate."""
+    import os
+
+    from practicecli.results import store
+    from practicecli.run import costs
+
+    results = store.Store(tmp_path / "r")
+    results.ensure_writable()
+    runs = [  # (env, train seconds for 400 steps, the session's cpu_id)
+        ("maze8", 20.0, "family 25 model 1"), ("maze8", 40.0, "family 25 model 1"),
+        ("maze8", 80.0, "family 23 model 1"), ("maze8", 1.0, None),
+        ("maze16", 60.0, None), ("maze16", 100.0, "family 23 model 1"),
+    ]  # fmt: skip
+    for i, (env, wall, ident) in enumerate(runs):
+        m, _ = _manifest(tmp_path, env=env, env_step=400, phase_wall_s={"train": wall})
+        m.run_id, m.seed = f"run{i}", i
+        m.sessions = [{"cpu": "Test CPU (AVX2)"} | ({"cpu_id": ident} if ident else {})]
+        d = results.runs / m.run_id
+        d.mkdir(parents=True)
+        (d / "_manifest.json").write_text(json.dumps(m.to_json()))
+    eff = costs.worker_efficiency() if len(os.sched_getaffinity(0)) > 1 else 1.0
+    got = costs.store_rates(results, "Test CPU (AVX2)", "family 25 model 1")
+    maze8 = got["seconds_per_env_step"]["maze8"]
+    assert maze8["value"] == round(30.0 / 400 * eff, 6)  # the median of 20 and 40 s only
+    assert (
+        maze8["source"] == f"median of 2 finished runs of this family and model in {results.root}"
+    )
+    assert maze8["machine"] == "Test CPU (AVX2), family 25 model 1"
+    maze16 = got["seconds_per_env_step"]["maze16"]  # no exact run: the unrecorded one
+    assert maze16["value"] == round(60.0 / 400 * eff, 6)
+    assert maze16["source"] == f"median of 1 finished run in {results.root}"
+    # without a family and model of its own, only the unrecorded runs count
+    old = costs.store_rates(results, "Test CPU (AVX2)")["seconds_per_env_step"]
+    assert old["maze8"]["value"] == round(1.0 / 400 * eff, 6)
 
 
 @pytest.mark.slow

@@ -271,7 +271,7 @@ def bench_calibrate(
 
     from practicecli.bench import calibrate as bench
     from practicecli.results import store
-    from practicecli.results.provenance import cpu_info, describe_cpu
+    from practicecli.results.provenance import cpu_id, cpu_info, describe_cpu
     from practicecli.run.devices import resolve_device
 
     for e in env or []:
@@ -298,7 +298,7 @@ def bench_calibrate(
     from_runs: dict[str, Any] = {}
     if (root / "runs").is_dir():
         results = store.Store(root)
-        from_runs = costs.store_rates(results, describe_cpu(*cpu_info()))
+        from_runs = costs.store_rates(results, describe_cpu(*cpu_info()), cpu_id())
         for kind, envs in from_runs.items():
             entries.setdefault(kind, {}).update(envs)
         lengths = costs.episode_lengths(results)

@@ -89,11 +89,13 @@ def cache_path() -> Path:
 
 
 def machine_key() -> str:
-    """This machine as the cache knows it: the CPU in a few words and its cores."""
-    from practicecli.results.provenance import cpu_info, describe_cpu
+    """This machine as the cache knows it: the CPU in a few words, its family and model
+    where known (one name covers CPUs of very different speeds), and its cores."""
+    from practicecli.results.provenance import cpu_id, cpu_info, describe_cpu
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"{describe_cpu(*cpu_info())}, {cores} cores"
+    ident = cpu_id()
+    return f"{describe_cpu(*cpu_info())}, {ident + ', ' if ident else ''}{cores} cores"
 
 
 def _read_cache() -> dict[str, Any]:
@@ -323,20 +325,36 @@ def save_rate(path: Path, kind: str, env: str, seconds: float, machine: dict[str
     files.write_json(path, table)
 
 
-def store_rates(results: store.Store, machine: str) -> dict[str, dict[str, Any]]:
+def store_rates(
+    results: store.Store, machine: str, cpu_id: str | None = None
+) -> dict[str, dict[str, Any]]:
     """Rates from the finished runs of a store that ran whole on this CPU (``machine``
     as ``provenance.describe_cpu`` words it), as cache entries: per kind and env, the
     median over runs. A run of fewer torch threads than this machine has cores ran as
-    one of several workers: its rate is brought to "alone" by the worker efficiency."""
+    one of several workers: its rate is brought to "alone" by the worker efficiency.
+
+    ``cpu_id`` (``provenance.cpu_id``, "family 25 model 1"): one CPU name covers CPUs
+    of very different speeds (an EPYC of family 23 against one of 25), so where runs
+    whose every session recorded this family and model give a rate, only they count;
+    runs of another family and model never do; runs that predate the record count where
+    no exact run gives that rate."""
     import statistics
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    seen: dict[tuple[str, str], list[float]] = {}
+    exact: dict[tuple[str, str], list[float]] = {}
+    named: dict[tuple[str, str], list[float]] = {}
     for m in results.manifests():
         if m.status != "done":
             continue
         r = m.rates or measured_rates(m)  # runs banked before rates were recorded
         if not r or r.get("cpus") != [machine]:
+            continue
+        ids = {s.get("cpu_id") for s in m.sessions}
+        if cpu_id is not None and ids == {cpu_id}:
+            seen = exact
+        elif ids <= {None}:  # no session says: the name is all there is
+            seen = named
+        else:  # another family and model, or a run across two
             continue
         alone = worker_efficiency() if isinstance(r["torch_threads"], int) and (
             r["torch_threads"] < (cores or 1)) else 1.0  # fmt: skip
@@ -344,13 +362,15 @@ def store_rates(results: store.Store, machine: str) -> dict[str, dict[str, Any]]
             if kind in r:
                 seen.setdefault((kind, m.env), []).append(r[kind] * alone)
     out: dict[str, dict[str, Any]] = {}
-    for (kind, env), values in sorted(seen.items()):
+    for key in sorted(exact.keys() | named.keys()):
+        kind, env = key
+        values, which = (exact[key], f", {cpu_id}") if key in exact else (named[key], "")
         out.setdefault(kind, {})[env] = {
             "value": round(statistics.median(values), 6),
-            "machine": machine,
+            "machine": machine + which,
             "date": time.strftime("%Y-%m-%d"),
             "source": f"median of {len(values)} finished run{'s' if len(values) > 1 else ''} "
-            f"in {results.root}",
+            f"{'of this family and model ' if which else ''}in {results.root}",
         }
     return out
 
