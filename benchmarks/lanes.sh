@@ -9,8 +9,9 @@
 # survives only if the machine's home directory does for many stretches in a row, which it
 # did not on 2026-12-22, 12-23 and 12-24, so those runs are the borrowed GPU's,
 # benchmarks/gpu_maze16.sh). Lane b (issue 37): the
-# Atari runs at the quick profile (100k agent steps), claim 2's first, then the
-# sensitivity arm, then fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
+# Atari runs at the quick profile (100k agent steps): any checkpointed one first (so a
+# stretch finishes what the last one began), then claim 2's, Breakout's, the
+# sensitivity arm, fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
 # resume from their checkpoints; a run the other lane holds is skipped, so two lanes on
 # one list share it. Stop a lane with
 # SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL.
@@ -54,10 +55,28 @@ run() {
 }
 echo "$(date -Is) lane $lane: code $(git -C "$code" rev-parse --short HEAD)," \
   "CPU$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)" >> "$log"
+resumable() {  # issue 37's unfinished runs in the store, "FIG ENV METHOD SEED" a line
+  python - "$store" <<'PY'
+import sys
+from practicecli.results import store
+GAME = {"pong": "fig5.8", "breakout": "fig5.7", "freeway": "fig5.9"}
+ARM = {"iterative": "fig5.12", "shared": "fig5.13", "one-step-practice4x": "arm.practice4x"}
+for m in store.Store(sys.argv[1]).manifests():
+    if m.profile == "quick" and m.env in GAME and m.status not in ("done", "failed"):
+        print(ARM.get(m.method, GAME[m.env]), m.env, m.method, m.seed)
+PY
+}
+resume_first() {  # a checkpointed run goes on before any new one starts (the other lane
+  local fig env method seed  # skips the one this lane holds and takes the next)
+  while read -r fig env method seed; do
+    run "$fig" --env "$env" --method "$method" --seeds "$seed-$seed" --profile quick || return 1
+  done < <(resumable)
+}
 atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's
+  resume_first &&
   run fig5.8 --seeds 5 --profile quick &&
-  run fig5.7 --seeds 5 --profile quick &&  # before fig5.9: Breakout one-step s0 and s1 are
-  run fig5.9 --seeds 5 --profile quick &&  # checkpointed (2026-12-24), Freeway's s1-s4 not
+  run fig5.9 --seeds 5 --profile quick &&
+  run fig5.7 --seeds 5 --profile quick &&
   run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick &&
   run fig5.12 --seeds 5 --profile quick &&
   run fig5.13 --seeds 5 --profile quick
