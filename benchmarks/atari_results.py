@@ -11,7 +11,8 @@ and writes, from the store alone:
   the mean raw score of the last 100 training games, the final evaluation's mean) and
   what is left, per arm;
 - between ``<!-- atari gallery: begin/end -->`` of the README: how many runs are banked,
-  and the project's 100k question per game as ``practice report`` judges it.
+  the verdicts of claims 2, 3, 5 and 6, and the project's 100k question per game, as
+  ``practice report`` judges them.
 
 Nothing is typed in by hand. The figures themselves are drawn by ``practice plot``
 (docs/results.md gives each command).
@@ -38,7 +39,7 @@ JUDGED = (2, 3, 5, 6)  # the Atari claims (claim 7's Breakout half: with fig6.1,
 
 
 def wanted() -> dict[tuple[str, str], int]:
-    """(game, method) -> seeds the issue asks for, in the lanes' order."""
+    """(game, method) -> seeds the issue asks for, figure by figure."""
     out: dict[tuple[str, str], int] = {}
     for fig in FIGURES:
         for key in experiments.FIGURES[fig].run_keys():
@@ -119,11 +120,10 @@ def readme_block(results: store.Store) -> str:
     from practicecli.thesis import report
 
     n, total, _ = counts(results)
-    text = report.build_report(results)
-    section = text[text.index("## The project's question") :]
+    section = atari100k.question_lines(results)  # the report's own section
     answers = []
     for game in atari100k.GAMES:
-        line = next((ln for ln in section.splitlines() if ln.startswith(f"- {game}:")), "")
+        line = next((ln for ln in section if ln.startswith(f"- {game}:")), "")
         verdict = re.search(r"→ \*\*(.+?)\*\*$", line)
         if verdict:
             answers.append(f"{game} **{verdict.group(1)}**")

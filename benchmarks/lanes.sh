@@ -59,11 +59,11 @@ resumable() {  # issue 37's unfinished runs in the store, "FIG ENV METHOD SEED" 
   python - "$store" <<'PY'
 import sys
 from practicecli.results import store
-GAME = {"pong": "fig5.8", "breakout": "fig5.7", "freeway": "fig5.9"}
-ARM = {"iterative": "fig5.12", "shared": "fig5.13", "one-step-practice4x": "arm.practice4x"}
+from practicecli.thesis.atari100k import ARM_FIGURE, GAME_FIGURE
+ARM = ARM_FIGURE | {"one-step-practice4x": "arm.practice4x"}
 for m in store.Store(sys.argv[1]).manifests():
-    if m.profile == "quick" and m.env in GAME and m.status not in ("done", "failed"):
-        print(ARM.get(m.method, GAME[m.env]), m.env, m.method, m.seed)
+    if m.profile == "quick" and m.env in GAME_FIGURE and m.status not in ("done", "failed"):
+        print(ARM.get(m.method, GAME_FIGURE[m.env]), m.env, m.method, m.seed)
 PY
 }
 resume_first() {  # a checkpointed run goes on before any new one starts (the other lane
