@@ -389,6 +389,47 @@ def test_store_rates_prefer_runs_of_this_family_and_model(tmp_path):
     assert old["maze8"]["value"] == round(1.0 / 400 * eff, 6)
 
 
+def test_an_uncalibrated_plan_is_estimated_from_the_stores_runs_of_this_cpu(tmp_path):
+    """Before any `bench calibrate`, `practice run` estimates at the rates of the store's
+    finished runs made on this CPU, where it has some: a Pong base quick run that took
+    3,000 s of RL (100,000 steps, the 10,000 before learning starts at 1/20) makes the
+    next one 3,000 s, i.e. 50 min; a run of another CPU leaves the packaged rates."""
+    import os
+
+    from practicecli.results import store
+    from practicecli.results.provenance import cpu_id, cpu_info, describe_cpu
+
+    cores = len(os.sched_getaffinity(0))
+    env = {"PRACTICE_RATES_CACHE": str(tmp_path / "cache.json"), "PRACTICE_RATES": ""}
+    results = store.Store(tmp_path / "R")
+    results.ensure_writable()
+
+    def bank(cpu: str, ident: str | None) -> None:
+        m, _ = _manifest(tmp_path, method="base", env="pong", profile="quick",
+                         env_step=100_000, phase_wall_s={"train": 3_000.0})  # fmt: skip
+        m.run_id, m.seed, m.torch_threads = "pong-base-s7", 7, cores  # ran alone
+        m.sessions = [{"cpu": cpu} | ({"cpu_id": ident} if ident else {})]
+        (results.runs / m.run_id).mkdir(parents=True, exist_ok=True)
+        (results.runs / m.run_id / "_manifest.json").write_text(json.dumps(m.to_json()))
+
+    plan = ("run", "fig5.8", "--env", "pong", "--method", "base", "--seeds", "1",
+            "--profile", "quick", "--dry-run", "--results-dir", tmp_path / "R")  # fmt: skip
+    bank("Other CPU (AVX2)", "family 1 model 1")
+    other = invoke(*plan, env=env)
+    assert other.exit_code == 0, other.output
+    assert "not this machine (`practice bench calibrate` measures" in other.output
+    assert "50 min" not in other.output
+    bank(describe_cpu(*cpu_info()), cpu_id())
+    mine = invoke(*plan, env=env)
+    assert mine.exit_code == 0, mine.output
+    line = " ".join(mine.output.split())  # the table's line may wrap
+    assert (
+        f"1 run, estimated 50 min one after another at the rates of this CPU's finished "
+        f"runs in {tmp_path / 'R'} (pong; elsewhere those measured on"
+    ) in line, line
+    assert not (tmp_path / "cache.json").exists()  # an estimate writes no cache
+
+
 @pytest.mark.slow
 def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy_smoke_runs):
     """Item 3 through the CLI: `practice bench calibrate --env maze8` writes this

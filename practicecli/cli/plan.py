@@ -39,6 +39,7 @@ class Planned:
     spec: RunSpec
     seed: int
     manifest: store.Manifest | None
+    table: dict[str, Any]  # the rates the estimate multiplies by (``costs.rates``)
 
     @property
     def state(self) -> str:
@@ -51,25 +52,38 @@ class Planned:
         its saved position if it resumes."""
         m = self.manifest
         if m is None:
-            return costs.estimate_seconds(self.spec)
+            return costs.estimate_seconds(self.spec, table=self.table)
         if m.is_done:
             return 0.0
-        return costs.estimate_seconds(self.spec, m.counters.phase, m.counters.phase_progress)
+        c = m.counters
+        return costs.estimate_seconds(self.spec, c.phase, c.phase_progress, self.table)
 
 
 class Plan:
-    """The runs of one `practice run`, each manifest read once."""
+    """The runs of one `practice run`, each manifest read once; estimated at the rates
+    of ``costs.rates(results)``: an uncalibrated machine's estimates come from the
+    finished runs of the store that ran on this CPU where it has some."""
 
-    def __init__(self, runs: Sequence[tuple[RunSpec, int]], results: store.Store) -> None:
+    def __init__(
+        self,
+        runs: Sequence[tuple[RunSpec, int]],
+        results: store.Store,
+        table: dict[str, Any] | None = None,
+    ) -> None:
         have = results.runs.is_dir()
         self.results = results
+        self.table = rates = costs.rates(results) if table is None else table
         self.runs = [
-            Planned(spec, seed, results.run_dir(spec, seed).manifest() if have else None)
+            Planned(spec, seed, results.run_dir(spec, seed).manifest() if have else None, rates)
             for spec, seed in runs
         ]
 
     def __len__(self) -> int:
         return len(self.runs)
+
+    def words(self) -> str:
+        """Which rates the estimates rest on, in words."""
+        return costs.rates_words(self.results)
 
     def todo(self) -> list[RunSpec]:
         return [r.spec for r in self.runs if r.state != "done"]
@@ -78,7 +92,7 @@ class Plan:
         """(runs to do, of them resumed, estimated wall seconds with ``workers`` at once)."""
         ests = [r.left_seconds() or 0.0 for r in self.runs if r.state != "done"]
         total = sum(ests)
-        wall = total / (workers * worker_efficiency()) if workers > 1 else total
+        wall = total / (workers * worker_efficiency(self.table)) if workers > 1 else total
         return len(ests), sum(r.state == "resume" for r in self.runs), wall
 
     def line(self, workers: int, profile: str) -> str:
@@ -87,7 +101,7 @@ class Plan:
         return (
             f"{runs_word(len(self))} at profile {profile}: {todo} to do ({resume} from a "
             f"checkpoint), {len(self) - todo} done; estimated {fmt_duration(wall)} with "
-            f"{workers} at once {costs.rates_words()} (`--dry-run` shows the plan)"
+            f"{workers} at once {self.words()} (`--dry-run` shows the plan)"
         )
 
     def print(self, workers: int, figs: dict[str, list[str]]) -> None:
@@ -117,9 +131,9 @@ class Plan:
             )
         out.print(table)
         line = f"{runs_word(len(self))}, estimated {fmt_duration(total)} one after another"
-        line += f" {costs.rates_words()}"
+        line += f" {self.words()}"
         if workers > 1:
-            wall = total / (workers * worker_efficiency())
+            wall = total / (workers * worker_efficiency(self.table))
             line += f"; {workers} at once (--workers): about {fmt_duration(wall)}"
         out.print(line)
 
@@ -145,7 +159,7 @@ class Plan:
             if p == profile:
                 continue
             other = experiments.plan_runs(targets, p, overrides, seeds, methods, envs, reading)
-            cost = Plan(other, self.results).wall(workers)[2]
+            cost = Plan(other, self.results, self.table).wall(workers)[2]
             if cost < wall:
                 cheaper.append(f"--profile {p} about {fmt_duration(cost)}")
         named = ", ".join(dict.fromkeys(f for ids in figs.values() for f in ids))

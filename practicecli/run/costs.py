@@ -61,22 +61,34 @@ def packaged_rates() -> dict[str, Any]:
     return json.loads(text)  # type: ignore[no-any-return]
 
 
-def rates() -> dict[str, Any]:
+def rates(results: store.Store | None = None) -> dict[str, Any]:
     """The rates the estimates use: the file ``PRACTICE_RATES`` names, if set and present
-    (as it is: nothing mixed in); else the packaged ones with this machine's own
-    measurements laid over them (the user-level cache that ``practice bench calibrate``
-    writes, one section per machine)."""
+    (as it is: nothing mixed in); else the packaged ones, with the rates of the finished
+    runs of ``results`` that ran on this CPU laid over them (``this_cpu_rates``), and this
+    machine's own measurements over both (the user-level cache that ``practice bench
+    calibrate`` writes, one section per machine)."""
     path = rates_path()
     if path is not None and path.exists():
         return json.loads(path.read_text())  # type: ignore[no-any-return]
     table = packaged_rates()
-    mine = machine_rates()
-    for kind in RATE_KINDS:
-        table.setdefault(kind, {}).update(mine.get(kind, {}))
-    for kind in ("seconds_per_collect_step", "worker_efficiency"):
-        if kind in mine:
-            table[kind] = mine[kind]
+    layers = [this_cpu_rates(results)] if results is not None else []
+    for mine in (*layers, machine_rates()):
+        for kind in RATE_KINDS:
+            table.setdefault(kind, {}).update(mine.get(kind, {}))
+        for kind in ("seconds_per_collect_step", "worker_efficiency"):
+            if kind in mine:
+                table[kind] = mine[kind]
     return table
+
+
+def this_cpu_rates(results: store.Store) -> dict[str, dict[str, Any]]:
+    """``store_rates`` of ``results`` for this CPU ({} for a store with no runs): what an
+    uncalibrated machine's estimates take from the runs it has already finished."""
+    from practicecli.results.provenance import cpu_id, cpu_info, describe_cpu
+
+    if not results.runs.is_dir():
+        return {}
+    return store_rates(results, describe_cpu(*cpu_info()), cpu_id())
 
 
 def cache_path() -> Path:
@@ -229,11 +241,11 @@ def bf16_warning(device: Any, precision: str) -> str | None:
     )
 
 
-def phase_seconds(spec: RunSpec) -> list[float] | None:
+def phase_seconds(spec: RunSpec, table: dict[str, Any] | None = None) -> list[float] | None:
     """A rough cost of each phase of the spec's schedule, in order, on the machine the
-    rates were measured on (None where a rate is missing). Atari steps before learning
-    starts do no update: 1/20 of the cost."""
-    table = rates()
+    rates were measured on (None where a rate is missing): at ``table``'s rates, default
+    ``rates()``. Atari steps before learning starts do no update: 1/20 of the cost."""
+    table = rates() if table is None else table
     env = spec.env.id
     step = _value(table["seconds_per_env_step"].get(env))
     practice = _value(table["seconds_per_practice_step"].get(env))
@@ -262,12 +274,15 @@ def phase_seconds(spec: RunSpec) -> list[float] | None:
     return out
 
 
-def estimate_seconds(spec: RunSpec, phase: int = 0, progress: int = 0) -> float | None:
+def estimate_seconds(
+    spec: RunSpec, phase: int = 0, progress: int = 0, table: dict[str, Any] | None = None
+) -> float | None:
     """A rough cost of one run, or of what is left of it from ``progress`` units into
     phase ``phase`` (a resumed run's manifest counters), on the machine the rates were
-    measured on; None where a rate is missing. Within a phase the cost is taken as even
-    (early RL episodes, before the agent learns, are in fact the longer ones)."""
-    per_phase = phase_seconds(spec)
+    measured on (``table``, default ``rates()``); None where a rate is missing. Within a
+    phase the cost is taken as even (early RL episodes, before the agent learns, are in
+    fact the longer ones)."""
+    per_phase = phase_seconds(spec, table)
     if per_phase is None:
         return None
     if phase >= len(per_phase):
@@ -277,13 +292,14 @@ def estimate_seconds(spec: RunSpec, phase: int = 0, progress: int = 0) -> float 
     return per_phase[phase] * left + sum(per_phase[phase + 1 :])
 
 
-def worker_efficiency() -> float:
+def worker_efficiency(table: dict[str, Any] | None = None) -> float:
     """A run's speed in one of several 1-thread workers, relative to one run alone."""
-    return float(rates()["worker_efficiency"]["value"])
+    return float((rates() if table is None else table)["worker_efficiency"]["value"])
 
 
-def rates_words() -> str:
-    """Which rates the estimates rest on, in words for a table title or a plan line."""
+def rates_words(results: store.Store | None = None) -> str:
+    """Which rates the estimates rest on (``rates(results)``), in words for a table
+    title or a plan line."""
     if rates_path() is not None and rates_path().exists():  # type: ignore[union-attr]
         return f"at the rates of {rates_path()} (PRACTICE_RATES)"
     mine = machine_rates()
@@ -296,6 +312,14 @@ def rates_words() -> str:
         )
         when = f", calibrated {dates[-1]}" if dates else ""
         return f"at this machine's own rates ({machine_key()}{when})"
+    runs = this_cpu_rates(results) if results is not None else {}
+    if runs:
+        envs = sorted({env for by_env in runs.values() for env in by_env})
+        return (
+            f"at the rates of this CPU's finished runs in {results.root} "  # type: ignore[union-attr]
+            f"({', '.join(envs)}; elsewhere those measured on {rates_machine()}, "
+            "not this machine)"
+        )
     return (
         f"at the rates measured on {rates_machine()}, not this machine "
         "(`practice bench calibrate` measures this one in about a minute)"
