@@ -216,8 +216,16 @@ def test_activation_figure_from_the_snapshots(smoke_results, tmp_path):
     assert len(cka) == 3 and all(0.0 <= v <= 1.0 + 1e-9 for v in cka)
     assert "Framed red (seed 0): filter " in md
     assert "| dead in both | dead in one only (scored 0) |" in md
-    seeds = [line for line in md.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
+    similar, dead = md.split("Dead filters (all zeros over the ")
+    seeds = [line for line in similar.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
     assert len(seeds) == 2  # both one-step seeds pooled, one row each
+    # each seed's dead conv-3 / conv-2 filters at the five stages, base's from its own runs
+    assert (
+        "| seed | practice network, untrained | after practice | Q network after RL | "
+        "base DQN at initialisation | base DQN after RL |" in dead
+    )
+    rows = [line for line in dead.splitlines() if line.startswith(("| 0 |", "| 1 |"))]
+    assert len(rows) == 2 and all(len(r.split("|")) == 8 and " / " in r for r in rows)
     assert "For one-step the dense layer (fc) is never transferred" in md
 
 

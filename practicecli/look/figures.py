@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -21,6 +22,9 @@ from practicecli.specs.profiles import resolve
 from practicecli.specs.readings import Reading
 from practicecli.thesis import analysis, oracle
 from practicecli.thesis.experiments import THRESHOLDS, Figure, Panel, file_name
+
+if TYPE_CHECKING:  # similarity imports torch: only where an activation figure is drawn
+    from practicecli.thesis import similarity
 
 
 def _maze_image(spec: RunSpec) -> np.ndarray:
@@ -186,6 +190,7 @@ def draw_activations(
         "",
         f"red, seed {first.seed}: least alike",
         *[f"  filter {i}: corr {corr0[i]:.2f}" for i in framed],
+        *_dead_lines(first),
         "",
         f"linear CKA, seed {first.seed} (untrained):",
         *[f"  {k}: {v:.3f} ({first.cka_untrained[k]:.3f})" for k, v in first.cka.items()],
@@ -219,6 +224,7 @@ def draw_activations(
         f"pairs. Reference (base DQN, conv-3 at initialisation vs after RL training): "
         + (f"{ref:.3f} of filters >= 0.9." if pooled.reference else pooled.reference_missing),
         "",
+        *_dead_table(pooled, len(similarity.states_of(one.spec, first.seed))),
         f"Framed red (seed {first.seed}): "
         + ", ".join(f"filter {i} ({corr0[i]:.2f})" for i in framed),
         "",
@@ -233,6 +239,50 @@ def draw_activations(
     origin = origin_of(results, fr.profile, reading, None, used, envs=fig_def.envs())
     saved = save(fig, figures_dir, name, origin, look, md=md)
     return Drawn(fig_def.id, saved, fr.profile, used)
+
+
+def _dead_stages(pooled: similarity.Pooled) -> list[str]:
+    """The stages with dead-filter counts in any seed, in ``similarity``'s order."""
+    from practicecli.thesis import similarity
+
+    have = {k for s in pooled.seeds for k in s.dead_at}
+    every = [name for name, _, _ in (*similarity.DEAD_STAGES, *similarity.BASE_STAGES)]
+    return [name for name in every if name in have]
+
+
+def _dead_lines(first: similarity.SeedSimilarity) -> list[str]:
+    """The text panel's lines: the first seed's dead conv-3 filters, stage by stage."""
+    from practicecli.thesis import similarity
+
+    stages = [k for k, _, _ in similarity.DEAD_STAGES if k in first.dead_at]
+    if not stages:
+        return []
+    return [
+        "",
+        f"dead conv-3 of 64, seed {first.seed}:",
+        *[f"  {k}: {first.dead_at[k]['conv3']}" for k in stages],
+    ]
+
+
+def _dead_table(pooled: similarity.Pooled, n_states: int) -> list[str]:
+    """The sidecar's table of dead filters per seed and stage (conv-3 / conv-2)."""
+    stages = _dead_stages(pooled)
+    if not stages:
+        return []
+    rows = [
+        [s.seed]
+        + [
+            f"{s.dead_at[k]['conv3']} / {s.dead_at[k]['conv2']}" if k in s.dead_at else "-"
+            for k in stages
+        ]
+        for s in pooled.seeds
+    ]
+    return [
+        f"Dead filters (all zeros over the {n_states} states), conv-3 / conv-2, of 64 each:",
+        "",
+        markdown.table(["seed", *stages], rows).rstrip(),
+        "",
+    ]
 
 
 def draw_reward(

@@ -14,7 +14,11 @@ compared with filter i of the other:
 - every seed is pooled; the reference is how much RL training moves a network that
   never practised: base DQN's conv-3 at initialisation against after RL training;
 - linear CKA per layer is shown beside an untrained baseline. For one-step the dense
-  layer is never transferred, so its low similarity there holds by construction.
+  layer is never transferred, so its low similarity there holds by construction;
+- beside them, how many conv-2 and conv-3 filters are dead at each stage (``DEAD_STAGES``:
+  the practice network before and after practice, the Q network after RL; base DQN at
+  initialisation and after RL): practice can kill filters that the Q network then
+  inherits with the transfer.
 """
 
 from __future__ import annotations
@@ -31,6 +35,15 @@ from practicecli.specs.config import RunSpec
 
 SAME_CORR = 0.9  # a conv-3 filter whose activations correlate this much: "identical"
 ATARI_STATES = 256  # states of random play on Atari
+DEAD_LAYERS = ("conv3", "conv2")
+# The stages whose dead filters are counted: (name, snapshot, network); the practice
+# network's start is the run's own initial snapshot; base DQN's two are the reference's.
+DEAD_STAGES = (
+    ("practice network, untrained", "initial", "practice"),
+    ("after practice", "after_initial_practice", "practice"),
+    ("Q network after RL", "final", "q"),
+)
+BASE_STAGES = (("base DQN at initialisation", "initial", "q"), ("base DQN after RL", "final", "q"))
 
 
 def linear_cka(x: np.ndarray, y: np.ndarray) -> float:
@@ -165,6 +178,10 @@ class SeedSimilarity:
     practice_maps: np.ndarray  # (64, h, w): conv-3 of the first state, practice network
     trained_maps: np.ndarray  # (64, h, w): the same in the Q network after RL
     dead_one: int = 0  # conv-3 filters dead in one network only (they score 0)
+    # stage (DEAD_STAGES, then BASE_STAGES where the reference has them) -> layer -> how
+    # many of its filters are dead over the states; a stage whose snapshot is missing
+    # (runs banked before initial snapshots were kept) is left out
+    dead_at: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def dead(self) -> int:
@@ -199,6 +216,9 @@ def seed_similarity(run_dir: store.RunDir, spec: RunSpec, seed: int) -> SeedSimi
         }
 
     a, b = nets["practice"]["conv3"], nets["trained"]["conv3"]
+    snaps = {"after_initial_practice": first, "final": final}
+    if run_dir.snapshot_path("initial").exists():
+        snaps["initial"] = _load(run_dir, "initial")
     return SeedSimilarity(
         seed=seed,
         conv3_correlation=filter_correlation(a, b),
@@ -207,16 +227,40 @@ def seed_similarity(run_dir: store.RunDir, spec: RunSpec, seed: int) -> SeedSimi
         cka_untrained=cka("untrained"),
         practice_maps=nets["practice"]["conv3"][0],
         trained_maps=nets["trained"]["conv3"][0],
+        dead_at=dead_counts(DEAD_STAGES, snaps, x, seed),
     )
+
+
+def dead_counts(
+    stages: tuple[tuple[str, str, str], ...], snaps: dict[str, dict[str, Any]], x: Any, seed: int
+) -> dict[str, dict[str, int]]:
+    """Stage -> layer (``DEAD_LAYERS``) -> its filters dead over the states ``x``, for each
+    stage whose snapshot and network ``snaps`` holds."""
+    out = {}
+    for name, snap, net in stages:
+        weights = snaps.get(snap, {}).get(net)
+        if weights is not None:
+            feats = _features(weights, x, seed)
+            out[name] = {k: int(dead_filters(feats[k]).sum()) for k in DEAD_LAYERS}
+    return out
 
 
 def reference_correlation(run_dir: store.RunDir, spec: RunSpec, seed: int) -> np.ndarray:
     """Base DQN: conv-3 at initialisation against after RL training (how much RL training
     moves conv-3 when nothing was practised), per filter, NaN for dead in both."""
+    return reference_of(run_dir, spec, seed)[0]
+
+
+def reference_of(
+    run_dir: store.RunDir, spec: RunSpec, seed: int
+) -> tuple[np.ndarray, dict[str, dict[str, int]]]:
+    """``reference_correlation`` and base DQN's dead filters at its two stages
+    (``BASE_STAGES``)."""
     x = _input(states_of(spec, seed), spec)
-    init = _features(_load(run_dir, "initial")["q"], x, seed)["conv3"]
-    trained = _features(_load(run_dir, "final")["q"], x, seed)["conv3"]
-    return filter_correlation(init, trained)
+    snaps = {"initial": _load(run_dir, "initial"), "final": _load(run_dir, "final")}
+    init = _features(snaps["initial"]["q"], x, seed)["conv3"]
+    trained = _features(snaps["final"]["q"], x, seed)["conv3"]
+    return filter_correlation(init, trained), dead_counts(BASE_STAGES, snaps, x, seed)
 
 
 @dataclass
@@ -261,11 +305,12 @@ def pool(one_step: Any, base: Any | None) -> Pooled:
     if base is None:
         out.reference_missing = "no finished base runs"
         return out
-    for s in one_step.seeds:
+    for one, s in zip(seeds, one_step.seeds, strict=True):
         if s not in base.run_dirs:
             continue
         try:
-            out.reference[s] = reference_correlation(base.run_dirs[s], base.spec, s)
+            out.reference[s], dead = reference_of(base.run_dirs[s], base.spec, s)
+            one.dead_at.update(dead)
         except RunFailure:
             out.reference_missing = "base runs made before initial snapshots were kept"
     if not out.reference and not out.reference_missing:
