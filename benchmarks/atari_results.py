@@ -1,6 +1,6 @@
 """Issue 37's state from the banked Atari runs, into the documentation.
 
-    python benchmarks/atari_results.py [STORE]     # STORE: default evidence/atari100k
+    python benchmarks/atari_results.py [STORE] [--no-draw]   # STORE: default evidence/atari100k
 
 Counts what is banked against what the issue asks for (the runs of fig5.7-5.9, fig5.12
 and fig5.13 at the quick profile, seeds 0-4, and the sensitivity arm's 3 seeds: 53 runs),
@@ -10,17 +10,21 @@ and writes, from the store alone:
   wall time and CPUs from the manifest, the practice and RL phases' own clocks, games,
   the mean raw score of the last 100 training games, the final evaluation's mean) and
   what is left, per arm;
+- every figure of issue 37 whose runs are all banked (5 seeds of each of its arms), drawn
+  by ``practice plot FIG --results-dir STORE --profile quick`` into
+  docs/evidence/atari100k/; between ``<!-- atari figures: begin/end -->`` of
+  docs/results.md each with its command, and what the others still lack;
 - between ``<!-- atari gallery: begin/end -->`` of the README: how many runs are banked,
-  the verdicts of claims 2, 3, 5 and 6, and the project's 100k question per game, as
-  ``practice report`` judges them.
+  the verdicts of claims 2, 3, 5 and 6, the project's 100k question per game, as
+  ``practice report`` judges them, and the drawn figures side by side.
 
-Nothing is typed in by hand. The figures themselves are drawn by ``practice plot``
-(docs/results.md gives each command).
+Nothing is typed in by hand.
 """
 
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -34,6 +38,8 @@ PAGE = ROOT / "docs" / "results.md"
 README = ROOT / "README.md"
 SEEDS = 5
 FIGURES = ("fig5.8", "fig5.7", "fig5.9", "fig5.12", "fig5.13")
+GALLERY = ("fig5.8", "fig5.7", "fig5.9", "fig6.2", "fig5.12", "fig5.13")  # all six, in order
+DRAWN = ROOT / "docs" / "evidence" / "atari100k"
 ARM = ("breakout", "one-step-practice4x")  # the sensitivity arm
 JUDGED = (2, 3, 5, 6)  # the Atari claims (claim 7's Breakout half: with fig6.1, in one report)
 
@@ -116,7 +122,69 @@ def runs_block(results: store.Store) -> str:
     return "\n".join(parts)
 
 
-def readme_block(results: store.Store) -> str:
+def figure_runs(have: dict[tuple[str, str], list[store.Manifest]], fig: str) -> tuple[int, int]:
+    """(runs banked, runs wanted) of one figure's arms."""
+    keys = experiments.FIGURES[fig].run_keys()
+    return sum(min(len(have.get(k, [])), SEEDS) for k in keys), SEEDS * len(keys)
+
+
+def what(fig: str) -> str:
+    """A figure's games and methods, in a few words."""
+    keys = experiments.FIGURES[fig].run_keys()
+    games = " and ".join(dict.fromkeys(g.capitalize() for g, _ in keys))
+    if fig == "fig6.2":
+        return f"{games} one-step, conv-3 after practice and after RL"
+    return f"{games}, {', '.join(dict.fromkeys(m for _, m in keys))}"
+
+
+def draw(results: store.Store, have: dict[tuple[str, str], list[store.Manifest]]) -> list[str]:
+    """Draw every complete figure into DRAWN (``practice plot``); the ids drawn."""
+    done = [f for f in GALLERY if figure_runs(have, f)[0] == figure_runs(have, f)[1]]
+    if done:
+        root = results.root.resolve()  # as the sidecars name it: from the repository root
+        where = root.relative_to(ROOT) if root.is_relative_to(ROOT) else root
+        cmd = [sys.executable, "-m", "practicecli", "plot", *done, "--results-dir", str(where),
+               "--profile", "quick", "--figures-dir", str(DRAWN.relative_to(ROOT))]  # fmt: skip
+        subprocess.run(cmd, check=True, cwd=ROOT)
+    return done
+
+
+def figures_block(have: dict[tuple[str, str], list[store.Manifest]], done: list[str]) -> str:
+    """docs/results.md's figures: each drawn one with its command, then what the rest lack."""
+    parts = []
+    for fig in done:
+        n, _ = figure_runs(have, fig)
+        table = f"; its table: [{fig}.md](evidence/atari100k/{fig}.md)" if fig == "fig6.2" else ""
+        parts += [
+            f"`practice plot {fig} --results-dir evidence/atari100k --profile quick` "
+            f"({what(fig)}; {n} runs, 5 seeds each, 100k agent steps{table}):",
+            "",
+            f"![{fig} from evidence/atari100k](evidence/atari100k/{fig}.png)",
+            "",
+        ]
+    rest = [f"{f} ({what(f)}: {'{} of {}'.format(*figure_runs(have, f))} runs banked)"
+            for f in GALLERY if f not in done]  # fmt: skip
+    if rest:
+        parts.append("Drawn when all their runs are banked: " + "; ".join(rest) + ".")
+    return "\n".join(parts).rstrip()
+
+
+def gallery(done: list[str]) -> str:
+    """The README's figures, two to a row, each under its name (paths from the root)."""
+    names = [f"{f}: {what(f)}" for f in done]
+    cells = [f"![{f} from evidence/atari100k](docs/evidence/atari100k/{f}.png)" for f in done]
+    if len(done) % 2:
+        names, cells = [*names, ""], [*cells, ""]
+    lines = []
+    for i in range(0, len(cells), 2):
+        lines.append(f"| {names[i]} | {names[i + 1]} |")
+        if i == 0:
+            lines.append("| --- | --- |")
+        lines.append(f"| {cells[i]} | {cells[i + 1]} |")
+    return "\n".join(lines)
+
+
+def readme_block(results: store.Store, done: list[str] | None = None) -> str:
     from practicecli.thesis import report
 
     n, total, _ = counts(results)
@@ -143,15 +211,27 @@ def readme_block(results: store.Store) -> str:
         "The project's own question, whether one-step practice raises DQN's score at 100k "
         f"steps: {'; '.join(answers)}. Our scores sit beside Random, Human, Dopamine's DQN, "
         "DER, DrQ(ε) and SPR in the report's anchors table.",
+        *(["", "Drawn from `evidence/atari100k` by `practice plot FIG --results-dir "
+           "evidence/atari100k --profile quick` (each figure once all its runs are banked; "
+           "[the others](docs/results.md#atari-figures)):", "", gallery(done)] if done else []),
     ])  # fmt: skip
 
 
 def main() -> None:
-    where = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "evidence" / "atari100k"
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    where = Path(args[0]) if args else ROOT / "evidence" / "atari100k"
     results = store.Store(where)
     np.seterr(all="ignore")
-    PAGE.write_text(markdown.splice(PAGE.read_text(), "atari runs", runs_block(results)))
-    README.write_text(markdown.splice(README.read_text(), "atari gallery", readme_block(results)))
+    have = banked(results)
+    done = [] if "--no-draw" in sys.argv else draw(results, have)
+    if "--no-draw" in sys.argv:  # the figures as they are: those drawn before
+        done = [f for f in GALLERY if (DRAWN / f"{f}.png").exists()
+                and figure_runs(have, f)[0] == figure_runs(have, f)[1]]  # fmt: skip
+    page = markdown.splice(PAGE.read_text(), "atari runs", runs_block(results))
+    PAGE.write_text(markdown.splice(page, "atari figures", figures_block(have, done)))
+    README.write_text(
+        markdown.splice(README.read_text(), "atari gallery", readme_block(results, done))
+    )
     n, total, _ = counts(results)
     print(f"{n} of {total} runs banked; wrote {PAGE.relative_to(ROOT)} and README.md")
 

@@ -234,3 +234,44 @@ def test_compare_labels_atari_runs_by_the_reading_they_ran_under(tmp_path):
         ("one-step", "literal", 0),
     ]
     assert rows[1]["missing"] is True and "--method one-step" in rows[1]["command"]
+
+
+def test_the_readme_and_results_page_say_what_the_banked_store_holds():
+    """The README's Atari block and docs/results.md's run table and figures are what
+    `benchmarks/atari_results.py` writes from `evidence/atari100k` as it is: a banking
+    that forgot to rerun it fails here. Every figure shown is drawn from all of its runs
+    (its sidecar names 5 seeds of each arm), and no figure shown lacks a run."""
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    spec = importlib.util.spec_from_file_location("atari_results", root / "benchmarks" /
+                                                  "atari_results.py")  # fmt: skip
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    results = Store(root / "evidence" / "atari100k")
+    have = mod.banked(results)
+    done = [f for f in mod.GALLERY if (mod.DRAWN / f"{f}.png").exists()
+            and mod.figure_runs(have, f)[0] == mod.figure_runs(have, f)[1]]  # fmt: skip
+
+    def block(path: Path, tag: str) -> str:
+        text = path.read_text()
+        return re.search(f"<!-- {tag}: begin -->\n(.*?)\n<!-- {tag}: end -->", text, re.S)[1]
+
+    with np.errstate(all="ignore"):
+        readme = mod.readme_block(results, done).strip()
+    assert block(root / "README.md", "atari gallery") == readme
+    page = root / "docs" / "results.md"
+    assert block(page, "atari runs") == mod.runs_block(results).strip()
+    assert block(page, "atari figures") == mod.figures_block(have, done).strip()
+    from practicecli.thesis import experiments
+
+    for fig in done:
+        sidecar = (mod.DRAWN / f"{fig}.md").read_text()
+        seeds = next(ln for ln in sidecar.splitlines() if ln.startswith("| seeds |"))
+        # fig6.2 is drawn from the one-step runs (base's are its reference)
+        keys = experiments.FIGURES[fig].run_keys()
+        keys = [("breakout", "one-step")] if fig == "fig6.2" else keys
+        assert all(f"{g}/{m} 5" in seeds for g, m in keys), (fig, seeds)
