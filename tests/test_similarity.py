@@ -110,3 +110,20 @@ def test_dead_filters_are_counted_stage_by_stage_and_tabled():
         "| 1 | 64 / 1 | - |",
     ]
     assert _dead_table(similarity.Pooled([dataclasses.replace(s0, dead_at={})]), 5) == []
+
+
+def test_the_report_takes_the_median_dead_filters_of_the_stages_every_seed_has():
+    def seed_at(i: int, dead_at: dict) -> similarity.SeedSimilarity:
+        return similarity.SeedSimilarity(i, np.zeros(64), {}, {}, np.zeros(0), np.zeros(0),
+                                         dead_at=dead_at)  # fmt: skip
+
+    c = {"conv2": 0}
+    pooled = similarity.Pooled([
+        seed_at(0, {"after practice": c | {"conv3": 54}, "Q network after RL": c | {"conv3": 26},
+                    "base DQN after RL": c | {"conv3": 6}}),
+        seed_at(1, {"after practice": c | {"conv3": 58}, "Q network after RL": c | {"conv3": 34}}),
+        seed_at(2, {"after practice": c | {"conv3": 63}, "Q network after RL": c | {"conv3": 55}}),
+    ])  # fmt: skip
+    # base's stage is in seed 0 only: left out, not a median of one
+    assert pooled.dead_medians() == {"after practice": 58.0, "Q network after RL": 34.0}
+    assert similarity.Pooled([]).dead_medians() == {}

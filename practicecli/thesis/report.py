@@ -252,6 +252,13 @@ def _activation_claim(
             else f"no base reference ({pooled.reference_missing})"
         )
         first = pooled.seeds[0]
+        dead = pooled.dead_medians()
+        dead_words = (
+            "; dead conv-3 filters of 64, median over seeds: "
+            + ", ".join(f"{k} {v:g}" for k, v in dead.items())
+            if dead
+            else ""
+        )
         lines.append(
             f"- {panel.env} ({fid}), {_n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
@@ -263,6 +270,7 @@ def _activation_claim(
                 f"{k} {v:.3f} (untrained {first.cka_untrained[k]:.3f})"
                 for k, v in first.cka.items()
             )
+            + dead_words
         )
         verdicts.append((panel.env, verdict))
         used += [r for r in (one, fr.runs.get((panel.env, "base"))) if r is not None]

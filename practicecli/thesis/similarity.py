@@ -289,6 +289,16 @@ class Pooled:
     def dead_one(self) -> int:
         return sum(s.dead_one for s in self.seeds)
 
+    def dead_medians(self, layer: str = "conv3") -> dict[str, float]:
+        """Stage -> the median over seeds of ``layer``'s dead filters, for the stages
+        every seed has counts of (``SeedSimilarity.dead_at``), in DEAD_STAGES order."""
+        order = [name for name, _, _ in (*DEAD_STAGES, *BASE_STAGES)]
+        return {
+            k: float(np.median([s.dead_at[k][layer] for s in self.seeds]))
+            for k in order
+            if self.seeds and all(k in s.dead_at for s in self.seeds)
+        }
+
     def reference_share(self) -> float:
         if not self.reference:
             return float("nan")
