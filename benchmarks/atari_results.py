@@ -1,6 +1,6 @@
 """Issue 37's state from the banked Atari runs, into the documentation.
 
-    python benchmarks/atari_results.py [STORE] [--no-draw]   # STORE: default evidence/atari100k
+    python benchmarks/atari_results.py [STORE] [--redraw]   # STORE: default evidence/atari100k
 
 Counts what is banked against what the issue asks for (the runs of fig5.7-5.9, fig5.12
 and fig5.13 at the quick profile, seeds 0-4, and the sensitivity arm's 3 seeds: 53 runs),
@@ -12,7 +12,8 @@ and writes, from the store alone:
   what is left, per arm;
 - every figure of issue 37 whose runs are all banked (5 seeds of each of its arms), drawn
   by ``practice plot FIG --results-dir STORE --profile quick`` into
-  docs/evidence/atari100k/; between ``<!-- atari figures: begin/end -->`` of
+  docs/evidence/atari100k/ unless it is drawn from all of them already (``--redraw``:
+  every one, after a change to the figures' code); between ``<!-- atari figures: begin/end -->`` of
   docs/results.md each with its command, and what the others still lack;
 - between ``<!-- atari gallery: begin/end -->`` of the README: how many runs are banked,
   the verdicts of claims 2, 3, 5 and 6, the project's 100k question per game, as
@@ -137,13 +138,29 @@ def what(fig: str) -> str:
     return f"{games}, {', '.join(dict.fromkeys(m for _, m in keys))}"
 
 
-def draw(results: store.Store, have: dict[tuple[str, str], list[store.Manifest]]) -> list[str]:
-    """Draw every complete figure into DRAWN (``practice plot``); the ids drawn."""
+def drawn_from_all(fig: str) -> bool:
+    """Whether DRAWN holds ``fig`` drawn from 5 seeds of each of its arms (its sidecar's
+    seeds row; fig6.2 is drawn from the one-step runs, base's are its reference)."""
+    sidecar = DRAWN / f"{fig}.md"
+    if not sidecar.exists() or not (DRAWN / f"{fig}.png").exists():
+        return False
+    seeds = next((ln for ln in sidecar.read_text().splitlines() if ln.startswith("| seeds |")), "")
+    keys = [("breakout", "one-step")] if fig == "fig6.2" else experiments.FIGURES[fig].run_keys()
+    return all(f"{g}/{m} {SEEDS}" in seeds for g, m in keys)
+
+
+def draw(
+    results: store.Store, have: dict[tuple[str, str], list[store.Manifest]], redraw: bool
+) -> list[str]:
+    """Draw every complete figure into DRAWN (``practice plot``) that is not drawn from all
+    its runs already (every one with ``redraw``: after a change to the figures' code);
+    the complete ones."""
     done = [f for f in GALLERY if figure_runs(have, f)[0] == figure_runs(have, f)[1]]
-    if done:
+    todo = [f for f in done if redraw or not drawn_from_all(f)]
+    if todo:
         root = results.root.resolve()  # as the sidecars name it: from the repository root
         where = root.relative_to(ROOT) if root.is_relative_to(ROOT) else root
-        cmd = [sys.executable, "-m", "practicecli", "plot", *done, "--results-dir", str(where),
+        cmd = [sys.executable, "-m", "practicecli", "plot", *todo, "--results-dir", str(where),
                "--profile", "quick", "--figures-dir", str(DRAWN.relative_to(ROOT))]  # fmt: skip
         subprocess.run(cmd, check=True, cwd=ROOT)
     return done
@@ -223,10 +240,7 @@ def main() -> None:
     results = store.Store(where)
     np.seterr(all="ignore")
     have = banked(results)
-    done = [] if "--no-draw" in sys.argv else draw(results, have)
-    if "--no-draw" in sys.argv:  # the figures as they are: those drawn before
-        done = [f for f in GALLERY if (DRAWN / f"{f}.png").exists()
-                and figure_runs(have, f)[0] == figure_runs(have, f)[1]]  # fmt: skip
+    done = draw(results, have, "--redraw" in sys.argv)
     page = markdown.splice(PAGE.read_text(), "atari runs", runs_block(results))
     PAGE.write_text(markdown.splice(page, "atari figures", figures_block(have, done)))
     README.write_text(

@@ -433,3 +433,24 @@ def test_compare_prints_a_half_episode_median_as_the_report_does(results):
     assert "| 30 [20, 40] (100% reached)" in rows["one-step"]
     _, lines = verdict_of(results, 1)
     assert any("one-step median 30.0, base 35.5" in line for line in lines), lines
+
+
+def test_fig5_7_draws_the_thesis_dotted_convergence_lines(results, tmp_path):
+    """Fig. 5.7's two dotted lines are the convergence levels of base and one-step ("the
+    lower dotted line represents the convergence level of base DQN model, and the upper
+    ... of practice for DQN"): by hand, seeds 18-22 around 20 for base and 28-32 around 30
+    for one-step over the last 20 of 200 games, so 20.00 and 30.00. Pong's figure has
+    none."""
+    atari(results, "breakout", "base", early=10.0, late=20.0, spread=1.0)
+    atari(results, "breakout", "one-step", early=10.0, late=30.0, spread=1.0)
+    drawn = figures.draw(experiments.get_figure("fig5.7"), results, tmp_path, "paper", {},
+                         None, report.readings.get("careful"))  # fmt: skip
+    assert drawn.profile == "paper"
+    md = next(p for p in drawn.files if p.suffix == ".md").read_text()
+    assert (
+        "Dotted lines (breakout): the convergence levels, as the thesis draws them (the mean "
+        "over seeds of each seed's mean return of the episodes ending in the last 10% of the "
+        "budget): base 20.00, one-step 30.00."
+    ) in md
+    assert experiments.get_figure("fig5.8").convergence_lines == ()
+    assert experiments.get_figure("fig5.6").convergence_lines == ()  # the ε figure: none

@@ -301,6 +301,7 @@ def draw_reward(
     n = len(fig_def.panels)
     fig, axes = plt.subplots(1, n, figsize=(6.4 * n, 4.4), squeeze=False)
     used: dict[str, int] = {}
+    notes: list[str] = []  # the sidecar's words on what is drawn beyond the curves
     for ax, panel in zip(axes[0], fig_def.panels, strict=True):
         grid, curves, n_seeds, matrices = _panel_curves(
             fr, panel, lambda runs: analysis.seed_curves(runs)[:2], look.estimator
@@ -333,8 +334,16 @@ def draw_reward(
             # The thesis's dotted lines (Fig. 5.7): the convergence levels of the methods.
             from practicecli.thesis.judging import convergence_level
 
-            for method in fig_def.convergence_lines:
-                level = convergence_level(fr.runs[(panel.env, method)])
+            methods = fig_def.convergence_lines
+            levels = {m: convergence_level(fr.runs[(panel.env, m)]) for m in methods}
+            notes.append(
+                f"Dotted lines ({panel.env}): the convergence levels, as the thesis draws them "
+                "(the mean over seeds of each seed's mean return of the episodes ending in the "
+                "last 10% of the budget): "
+                + ", ".join(f"{m} {v:.2f}" for m, v in levels.items())
+                + "."
+            )
+            for method, level in levels.items():
                 color = plots.METHOD_COLORS[method]
                 ax.axhline(level, color=color, linestyle=":", linewidth=1.2)
                 ax.annotate(
@@ -354,7 +363,8 @@ def draw_reward(
     fig.suptitle(fig_def.title, fontsize=10)
     origin = origin_of(results, fr.profile, reading, look, used, envs=fig_def.envs())
     name = file_name(fig_def, reading) + look.suffix()
-    return Drawn(fig_def.id, save(fig, figures_dir, name, origin, look), fr.profile, used)
+    md = [f"# {name}: {fig_def.title}", "", *notes] if notes else None
+    return Drawn(fig_def.id, save(fig, figures_dir, name, origin, look, md=md), fr.profile, used)
 
 
 TABLE5_1_ROWS = [

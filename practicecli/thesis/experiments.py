@@ -113,7 +113,6 @@ FIGURES: dict[str, Figure] = {
             "epsilon",
             (Panel("breakout", BO),),
             source="Section 5.3.2",
-            convergence_lines=("base", "one-step"),
         ),
         Figure(
             "fig5.7",
@@ -121,6 +120,7 @@ FIGURES: dict[str, Figure] = {
             "reward",
             (Panel("breakout", BO),),
             source="Section 5.3.2",
+            convergence_lines=("base", "one-step"),
         ),
         Figure(
             "fig5.8",
