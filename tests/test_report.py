@@ -454,3 +454,16 @@ def test_fig5_7_draws_the_thesis_dotted_convergence_lines(results, tmp_path):
     ) in md
     assert experiments.get_figure("fig5.8").convergence_lines == ()
     assert experiments.get_figure("fig5.6").convergence_lines == ()  # the ε figure: none
+
+
+def test_an_atari_claim_names_the_reading_its_runs_are_labelled_with(results):
+    """The named readings change the maze only, so an Atari claim's runs are `literal`
+    (as their manifests say) under any --reading; a maze claim names the reading."""
+    atari(results, "breakout", "base", early=10.0, late=20.0, spread=1.0)
+    atari(results, "breakout", "one-step", early=10.0, late=30.0, spread=1.0)
+    _, lines = verdict_of(results, 3, reading="careful")
+    assert "(profile paper, reading literal, 5 seeds per run)" in lines[-1], lines[-1]
+    maze(results, "maze8", "one-step", [30, 31, 32, 33, 34])
+    maze(results, "maze8", "base", [100, 101, 102, 103, 104])
+    _, lines = verdict_of(results, 1, reading="careful")
+    assert "(profile paper, reading careful, 5 seeds per run)" in lines[-1], lines[-1]

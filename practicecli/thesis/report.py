@@ -20,7 +20,7 @@ under the reading is said first ("infeasible under reading R").
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -154,7 +154,8 @@ def _compared_claim(
     infeasible = _infeasible(claim, reading)
     if infeasible:
         verdict = Verdict("infeasible", lean=verdict, infeasible=infeasible)
-    context = f"profile {prof}, reading {reading.name}, {_seeds_per_run(counts)}"
+    envs = {c.env for c in claim.comparisons}
+    context = f"profile {prof}, reading {_reading_label(reading, envs)}, {_seeds_per_run(counts)}"
     final = claim.final_seeds
     if final is not None and reading.name == readings.DEFAULT_READING:
         n = min(seeds)
@@ -211,6 +212,14 @@ def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) 
 
 def _n_seeds(n: int, what: str = "") -> str:
     return f"{n} {what}seed{'' if n == 1 else 's'}"
+
+
+def _reading_label(reading: Reading, envs: Iterable[str]) -> str:
+    """The reading a claim's runs are labelled with: ``literal`` where the reading changes
+    none of its environments (the named readings change the maze only: Atari runs are
+    ``literal``, as their manifests say), else the reading's name."""
+    labels = {reading.label_for(e) for e in envs}
+    return labels.pop() if len(labels) == 1 else reading.name
 
 
 def _seeds_per_run(counts: dict[str, int]) -> str:
@@ -280,7 +289,9 @@ def _activation_claim(
         return Outcome(lines, Verdict("inconclusive"), "no runs for either figure")
     prof = analysis.profile_label(profiles)
     return Outcome(
-        lines, claim7_combined(verdicts, seeds, profiles), f"profile {prof}, reading {reading.name}"
+        lines,
+        claim7_combined(verdicts, seeds, profiles),
+        f"profile {prof}, reading {_reading_label(reading, profiles)}",
     )
 
 
