@@ -467,3 +467,21 @@ def test_an_atari_claim_names_the_reading_its_runs_are_labelled_with(results):
     maze(results, "maze8", "base", [100, 101, 102, 103, 104])
     _, lines = verdict_of(results, 1, reading="careful")
     assert "(profile paper, reading careful, 5 seeds per run)" in lines[-1], lines[-1]
+
+
+def test_the_claim_2_figures_draw_their_thresholds(results, tmp_path):
+    """Claim 2 is judged on the time to the threshold (Pong 0, Freeway 20, docs/methods.md):
+    fig5.8 and fig5.9 draw it dotted and say so; fig5.7's dotted lines are its convergence
+    levels only."""
+    for game in ("pong", "freeway", "breakout"):
+        for method in ("base", "one-step"):
+            atari(results, game, method, early=-5.0, late=5.0)
+    said = {}
+    for fid in ("fig5.8", "fig5.9", "fig5.7"):
+        drawn = figures.draw(experiments.get_figure(fid), results, tmp_path, "paper", {},
+                             None, report.readings.get("careful"))  # fmt: skip
+        said[fid] = next(p for p in drawn.files if p.suffix == ".md").read_text()
+    assert "Dotted black line (pong): the threshold 0 that time to threshold is measured" in (
+        said["fig5.8"])  # fmt: skip
+    assert "Dotted black line (freeway): the threshold 20 that" in said["fig5.9"]
+    assert "Dotted black line" not in said["fig5.7"] and "Dotted lines (breakout)" in said["fig5.7"]

@@ -308,6 +308,11 @@ def draw_reward(
         )
         used |= _used(panel, n_seeds)
         maze = registry.is_grid(panel.env)
+        if fig_def.threshold is not None:
+            notes.append(
+                f"Dotted black line ({panel.env}): the threshold {THRESHOLDS[panel.env]:g} "
+                "that time to threshold is measured against (docs/methods.md)."
+            )
         title = f"{panel.label} {panel.env}".strip()
         spec = fr.runs[(panel.env, panel.methods[0])].spec
         reference = None

@@ -127,6 +127,7 @@ FIGURES: dict[str, Figure] = {
             "Mean reward of the last 100 episodes, Pong",
             "reward",
             (Panel("pong", BO),),
+            threshold=THRESHOLDS["pong"],  # claim 2's: "reached the threshold value earlier"
             source="Section 5.3.2",
         ),
         Figure(
@@ -134,6 +135,7 @@ FIGURES: dict[str, Figure] = {
             "Mean reward of the last 100 episodes, Freeway",
             "reward",
             (Panel("freeway", BO),),
+            threshold=THRESHOLDS["freeway"],  # claim 2's: "reached the threshold value earlier"
             source="Section 5.3.2",
         ),
         Figure(
