@@ -93,7 +93,7 @@ def test_a_figure_says_where_it_came_from_and_is_not_replaced_from_elsewhere(
 def test_an_atari_curve_is_drawn_where_every_seed_has_a_value(tmp_path):
     import numpy as np
 
-    from practicecli.look import figures
+    from practicecli.look import figures, origin
     from practicecli.results.store import Store
     from practicecli.specs.profiles import resolve
     from practicecli.thesis import analysis, experiments
@@ -121,11 +121,11 @@ def test_an_atari_curve_is_drawn_where_every_seed_has_a_value(tmp_path):
     assert np.isfinite(matrices["base"][0][grid > 98_000]).all()
     assert n_seeds == {"base": 2, "one-step": 2}
     spec = resolve("pong", "base", "quick")
-    assert figures._setting_words(spec) == "100k agent steps"  # in the panel's title
-    assert figures._setting_words(resolve("pong", "base", "paper")) == "2M agent steps"
+    assert origin.setting_words(spec) == "100k agent steps"  # in the panel's title
+    assert origin.setting_words(resolve("pong", "base", "paper")) == "2M agent steps"
     # the named readings change the maze only: an Atari figure's runs are `literal`,
     # whatever reading is asked for (the default, here), as their manifests say
     drawn = figures.draw(fig, results, tmp_path / "figs", "quick", {}, None)
     assert drawn.profile == "quick"
     assert "| reading | literal |" in (tmp_path / "figs" / "fig5.8.md").read_text()
-    assert figures._setting_words(resolve("maze8", "base", "paper")) == "reading eps-per-step"
+    assert origin.setting_words(resolve("maze8", "base", "paper")) == "reading eps-per-step"

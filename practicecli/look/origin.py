@@ -13,8 +13,10 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure as MplFigure
 
+from practicecli.envs import registry
 from practicecli.errors import UsageError
 from practicecli.results import files, markdown, store
+from practicecli.specs.config import RunSpec
 from practicecli.specs.readings import Reading
 
 
@@ -90,11 +92,10 @@ def origin_of(
 
     commit = provenance.git_commit()
     r = readings.get(reading)
-    labels = {r.label_for(e) for e in envs}
     return Origin(
         store=None if results is None else str(results.root),
         profile=profile,
-        reading=labels.pop() if len(labels) == 1 else r.name,
+        reading=r.label_for_all(envs),
         commit=commit[:12] if commit else f"practicecli {__version__} (not a git checkout)",
         look=look.words() if look is not None else "",
         seeds=", ".join(f"{k} {n}" for k, n in (seeds or {}).items()),
@@ -167,3 +168,14 @@ def save(
     md_path = figures_dir / f"{name}.md"
     files.write_text(md_path, "\n".join(body).rstrip() + "\n\n" + origin.section())
     return [*out, md_path]
+
+
+def setting_words(spec: RunSpec) -> str:
+    """What a panel's title says beside its profile: the reading on the maze (the only
+    settings readings change), the RL budget in agent steps on Atari ("100k agent steps")."""
+    if registry.is_grid(spec.env.id):
+        return f"reading {spec.reading}"
+    steps = spec.schedule.rl_budget
+    if steps >= 1_000_000:
+        return f"{steps / 1e6:g}M agent steps"
+    return f"{steps / 1e3:g}k agent steps" if steps >= 1000 else f"{steps} agent steps"

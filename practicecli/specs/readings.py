@@ -21,6 +21,7 @@ This module holds data only; it imports ``config`` lazily (config imports it).
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -58,6 +59,13 @@ class Reading:
         """The reading a run of ``env`` is labelled with: this one where it changes
         something, else ``literal`` (the text as printed)."""
         return self.name if env in self.envs and self.overrides else LITERAL
+
+    def label_for_all(self, envs: Iterable[str]) -> str:
+        """The label of runs of several environments: ``label_for`` where it is one for
+        all of them (an Atari figure or claim under any reading: ``literal``), else this
+        reading's name."""
+        labels = {self.label_for(e) for e in envs}
+        return labels.pop() if len(labels) == 1 else self.name
 
     def describe_overrides(self) -> str:
         return ", ".join(f"{k}={v}" for k, v in self.overrides) or "(none: the defaults)"

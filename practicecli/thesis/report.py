@@ -20,7 +20,7 @@ under the reading is said first ("infeasible under reading R").
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -53,12 +53,6 @@ from practicecli.thesis.judging import (
     judge_comparison,
     per_seed_stay,
 )
-
-# -- per-seed metrics ----------------------------------------------------------------------
-
-
-# -- judging one comparison ----------------------------------------------------------------
-
 
 # -- wording -------------------------------------------------------------------------------
 
@@ -155,7 +149,7 @@ def _compared_claim(
     if infeasible:
         verdict = Verdict("infeasible", lean=verdict, infeasible=infeasible)
     envs = {c.env for c in claim.comparisons}
-    context = f"profile {prof}, reading {_reading_label(reading, envs)}, {_seeds_per_run(counts)}"
+    context = f"profile {prof}, reading {reading.label_for_all(envs)}, {_seeds_per_run(counts)}"
     final = claim.final_seeds
     if final is not None and reading.name == readings.DEFAULT_READING:
         n = min(seeds)
@@ -214,14 +208,6 @@ def _n_seeds(n: int, what: str = "") -> str:
     return f"{n} {what}seed{'' if n == 1 else 's'}"
 
 
-def _reading_label(reading: Reading, envs: Iterable[str]) -> str:
-    """The reading a claim's runs are labelled with: ``literal`` where the reading changes
-    none of its environments (the named readings change the maze only: Atari runs are
-    ``literal``, as their manifests say), else the reading's name."""
-    labels = {reading.label_for(e) for e in envs}
-    return labels.pop() if len(labels) == 1 else reading.name
-
-
 def _seeds_per_run(counts: dict[str, int]) -> str:
     """How many seeds the judged arms have: "5 seeds per run", or where they differ
     (every banked seed is judged) "5 seeds per run, 7 for maze8/one-step"."""
@@ -261,13 +247,6 @@ def _activation_claim(
             else f"no base reference ({pooled.reference_missing})"
         )
         first = pooled.seeds[0]
-        dead = pooled.dead_medians()
-        dead_words = (
-            "; dead conv-3 filters of 64, median over seeds: "
-            + ", ".join(f"{k} {v:g}" for k, v in dead.items())
-            if dead
-            else ""
-        )
         lines.append(
             f"- {panel.env} ({fid}), {_n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
@@ -279,7 +258,7 @@ def _activation_claim(
                 f"{k} {v:.3f} (untrained {first.cka_untrained[k]:.3f})"
                 for k, v in first.cka.items()
             )
-            + dead_words
+            + pooled.dead_words()
         )
         verdicts.append((panel.env, verdict))
         used += [r for r in (one, fr.runs.get((panel.env, "base"))) if r is not None]
@@ -291,7 +270,7 @@ def _activation_claim(
     return Outcome(
         lines,
         claim7_combined(verdicts, seeds, profiles),
-        f"profile {prof}, reading {_reading_label(reading, profiles)}",
+        f"profile {prof}, reading {reading.label_for_all(profiles)}",
     )
 
 

@@ -299,6 +299,14 @@ class Pooled:
             if self.seeds and all(k in s.dead_at for s in self.seeds)
         }
 
+    def dead_words(self) -> str:
+        """The report's clause on ``dead_medians`` ("" where no stage has counts)."""
+        dead = self.dead_medians()
+        if not dead:
+            return ""
+        words = ", ".join(f"{k} {v:g}" for k, v in dead.items())
+        return f"; dead conv-3 filters of 64, median over seeds: {words}"
+
     def reference_share(self) -> float:
         if not self.reference:
             return float("nan")
