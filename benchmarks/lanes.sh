@@ -11,10 +11,10 @@
 # benchmarks/gpu_maze16.sh). Lane b (issue 37): the
 # Atari runs at the quick profile (100k agent steps): any checkpointed one first (so a
 # stretch finishes what the last one began), then claim 2's, Breakout's, the
-# sensitivity arm, fig5.12 and fig5.13. Finished runs are skipped, unfinished ones
-# resume from their checkpoints; a run the other lane holds is skipped, so two lanes on
-# one list share it. Stop a lane with
-# SIGINT to its python process (the run checkpoints and the lane stops), never SIGKILL.
+# sensitivity arm, fig5.12 and fig5.13 (lane a takes the arm last). Finished runs are
+# skipped, unfinished ones resume from their checkpoints; a run the other lane holds is
+# skipped, so two lanes on one list share it. Stop a lane with SIGINT to its python
+# process (the run checkpoints and the lane stops), never SIGKILL.
 #
 # Usage, with the project's virtualenv active:
 #   [UNTIL=HH:MM] bash benchmarks/lanes.sh a|b STORE CODE LOG
@@ -69,17 +69,24 @@ PY
 resume_first() {  # a checkpointed run goes on before any new one starts (the other lane
   local fig env method seed  # skips the one this lane holds and takes the next)
   while read -r fig env method seed; do
+    # the arm's checkpoints are lane b's (see atari below)
+    [ "$lane" = a ] && [ "$method" = one-step-practice4x ] && continue
     run "$fig" --env "$env" --method "$method" --seeds "$seed-$seed" --profile quick || return 1
   done < <(resumable)
 }
-atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's
+atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's. The
+  # sensitivity arm's 2.7-hour runs go first in lane b and last in lane a: one lane carries
+  # them across stretches by checkpoint, the other makes runs that finish (and are banked)
+  # within a stretch, so a lost home directory costs at most one long run.
+  local arm=(run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick)
   resume_first &&
   run fig5.8 --seeds 5 --profile quick &&
   run fig5.9 --seeds 5 --profile quick &&
   run fig5.7 --seeds 5 --profile quick &&
-  run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick &&
+  { [ "$lane" = a ] || "${arm[@]}"; } &&
   run fig5.12 --seeds 5 --profile quick &&
-  run fig5.13 --seeds 5 --profile quick
+  run fig5.13 --seeds 5 --profile quick &&
+  { [ "$lane" = b ] || "${arm[@]}"; }
 }
 case $lane in
   a)
