@@ -1,6 +1,7 @@
 """The README's screenshot of the HTML report: its first screen in headless chromium.
 
-    practice report --html docs/report.html --results-dir evidence/readings --profile quick
+    practice import evidence/paper evidence/atari100k --results-dir results-all
+    practice report --html docs/report.html --results-dir results-all
     python benchmarks/report_screenshot.py docs/report.html docs/report.png
 
 Prints where the verdict table sits on the first screen (it must be on it).
