@@ -74,6 +74,30 @@ def test_sensitivity_rule():
     assert sensitivity_verdict(-0.3, -m - 0.001) == "sensitive"
     assert sensitivity_verdict(-m, m) == "not sensitive"
     assert sensitivity_verdict(-0.01, 0.05) == "inconclusive"
+    # fewer than the declared 3 seeds: a single seed's interval is a point, so it only leans
+    assert sensitivity_verdict(-0.006, -0.006, 1) == (
+        "inconclusive (only 1 of 3 seeds); the numbers lean: not sensitive"
+    )
+    assert sensitivity_verdict(-0.01, 0.05, 2) == "inconclusive (only 2 of 3 seeds)"
+    assert sensitivity_verdict(-0.3, -0.1, 3) == "sensitive"
+
+
+def test_report_withholds_the_sensitivity_verdict_until_its_three_seeds(tmp_path):
+    """One banked seed of the arm, 3 points above one-step's score on the same seed:
+    (5 + 3 - 1.7) / 28.8 - (5 - 1.7) / 28.8 = 0.104 HNS, outside the margin, so it leans
+    "sensitive" and does not stand."""
+    from practicecli.thesis import report
+
+    results = Store(tmp_path / "r")
+    results.ensure_writable()
+    for seed in range(5):
+        _write(results, "breakout", "base", seed, [2.0])
+        _write(results, "breakout", "one-step", seed, [5.0])
+    _write(results, "breakout", "one-step-practice4x", 0, [8.0])
+    text = report.build_report(results)
+    line = next(ln for ln in text.splitlines() if ln.startswith("Sensitivity arm"))
+    assert "4x 0.219, one-step 0.115 over seeds 0; difference 95% CI [0.104, 0.104]" in line
+    assert line.endswith("→ **inconclusive (only 1 of 3 seeds); the numbers lean: sensitive**")
 
 
 def test_final_evaluation_of_a_real_atari_run(tmp_path):

@@ -28,7 +28,8 @@ from one-step's of the same seed (the two share the seed's initialisation, pract
 and game starts: a paired comparison), with the 95% percentile bootstrap interval of that
 mean (``stats.bootstrap_ci``); *sensitive* (the 100k verdict depends on quick's shrunk
 practice) if the whole interval lies outside ±``MARGIN_HNS``, *not sensitive* if it lies
-inside, else inconclusive.
+inside, else inconclusive. Fewer than its 3 seeds make it inconclusive, saying which way
+the numbers lean.
 """
 
 from __future__ import annotations
@@ -109,7 +110,8 @@ SENSITIVITY_RULE = (
     "HNS(one-step-practice4x) - HNS(one-step), same seed, with its 95% bootstrap interval "
     "(seeds resampled); sensitive if the whole "
     f"interval lies outside ±{MARGIN_HNS} HNS, not sensitive if wholly inside, else "
-    "inconclusive"
+    f"inconclusive; fewer than {SENSITIVITY_SEEDS} seeds: inconclusive, saying which way "
+    "the numbers lean"
 )
 
 
@@ -137,15 +139,23 @@ def question_verdict(low: float, high: float, n_a: int, n_b: int) -> str:
     return verdict
 
 
-def sensitivity_verdict(low: float, high: float) -> str:
-    """The sensitivity arm's verdict from the 95% interval of mean HNS (4x - one-step)."""
+def sensitivity_verdict(low: float, high: float, n: int = SENSITIVITY_SEEDS) -> str:
+    """The sensitivity arm's verdict from the 95% interval of mean HNS (4x - one-step) over
+    ``n`` paired seeds; fewer than the declared ``SENSITIVITY_SEEDS`` only lean."""
     if math.isnan(low) or math.isnan(high):
-        return "inconclusive"
-    if low > MARGIN_HNS or high < -MARGIN_HNS:
-        return "sensitive"
-    if low >= -MARGIN_HNS and high <= MARGIN_HNS:
-        return "not sensitive"
-    return "inconclusive"
+        verdict = "inconclusive"
+    elif low > MARGIN_HNS or high < -MARGIN_HNS:
+        verdict = "sensitive"
+    elif low >= -MARGIN_HNS and high <= MARGIN_HNS:
+        verdict = "not sensitive"
+    else:
+        verdict = "inconclusive"
+    if n < SENSITIVITY_SEEDS:
+        few = f"only {n} of {SENSITIVITY_SEEDS} seeds"
+        if verdict == "inconclusive":
+            return f"inconclusive ({few})"
+        return f"inconclusive ({few}); the numbers lean: {verdict}"
+    return verdict
 
 
 # -- judging it on a store --------------------------------------------------------------
@@ -211,11 +221,12 @@ def question_lines(results: Store) -> list[str]:
         a = final_hns(arm)[[arm.seeds.index(s) for s in seeds]]
         b = final_hns(one)[[one.seeds.index(s) for s in seeds]]
         sa, sb, (lo, hi) = float(np.mean(a)), float(np.mean(b)), stats.bootstrap_ci(a - b)
+        n = int(np.isfinite(a - b).sum())
         out += [
             "",
             f"Sensitivity arm (`one-step-practice4x`, rule: {SENSITIVITY_RULE}): "
             f"4x {_f(sa)}, one-step {_f(sb)} over seeds {', '.join(map(str, seeds))}; "
-            f"difference 95% CI [{_f(lo)}, {_f(hi)}] → **{sensitivity_verdict(lo, hi)}**",
+            f"difference 95% CI [{_f(lo)}, {_f(hi)}] → **{sensitivity_verdict(lo, hi, n)}**",
         ]
     else:
         out += ["", "Sensitivity arm (`one-step-practice4x`): runs missing."]
