@@ -75,7 +75,7 @@ resume_first() {  # a checkpointed run goes on before any new one starts (the ot
   done < <(resumable)
 }
 atari() {  # issue 37's list (claim 2's runs first), lane b's and then lane a's. The
-  # sensitivity arm's 2.7-hour runs go first in lane b and last in lane a: one lane carries
+  # sensitivity arm's 3-hour runs go first in lane b and last in lane a: one lane carries
   # them across stretches by checkpoint, the other makes runs that finish (and are banked)
   # within a stretch, so a lost home directory costs at most one long run.
   local arm=(run arm.practice4x --method one-step-practice4x --seeds 3 --profile quick)

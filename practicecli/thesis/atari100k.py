@@ -132,11 +132,15 @@ def question_verdict(low: float, high: float, n_a: int, n_b: int) -> str:
         verdict = "inconclusive"
     n = min(n_a, n_b)
     if n < MIN_SEEDS:
-        few = f"only {n} seed{'' if n == 1 else 's'}"
-        if verdict == "inconclusive":
-            return f"inconclusive ({few})"
-        return f"inconclusive ({few}); the numbers lean: {verdict}"
+        return _leaning(verdict, f"only {n} seed{'' if n == 1 else 's'}")
     return verdict
+
+
+def _leaning(verdict: str, few: str) -> str:
+    """A verdict on fewer seeds than its rule declares: inconclusive, saying the lean."""
+    if verdict == "inconclusive":
+        return f"inconclusive ({few})"
+    return f"inconclusive ({few}); the numbers lean: {verdict}"
 
 
 def sensitivity_verdict(low: float, high: float, n: int = SENSITIVITY_SEEDS) -> str:
@@ -151,10 +155,7 @@ def sensitivity_verdict(low: float, high: float, n: int = SENSITIVITY_SEEDS) -> 
     else:
         verdict = "inconclusive"
     if n < SENSITIVITY_SEEDS:
-        few = f"only {n} of {SENSITIVITY_SEEDS} seeds"
-        if verdict == "inconclusive":
-            return f"inconclusive ({few})"
-        return f"inconclusive ({few}); the numbers lean: {verdict}"
+        return _leaning(verdict, f"only {n} of {SENSITIVITY_SEEDS} seeds")
     return verdict
 
 
