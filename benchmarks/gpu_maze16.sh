@@ -58,7 +58,9 @@ for method in ${METHODS:-iterative one-step base}; do
   [ "$rc" -eq 0 ] || break  # stopped at the deadline (130) or failed: no next method
 done
 export_dir=$(mktemp -d)
-practice export --results-dir "$store" --to "$export_dir" --env maze16 > /dev/null || exit 1
+# no activation figure reads maze16's snapshots: rows, step logs and manifests only
+practice export --results-dir "$store" --to "$export_dir" --env maze16 --snapshots figures \
+  > /dev/null || exit 1
 new=()
 for run in $(ls "$export_dir/runs"); do
   grep -qx "$run" <<< "$before" || new+=("runs/$run")

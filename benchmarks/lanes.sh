@@ -22,7 +22,8 @@
 #   CODE: a worktree pinned with `git worktree add CODE <commit>`, so that editing the
 #   checkout does not change the code of runs in flight; LOG: the lane's log.
 # Then bank: practice export --results-dir STORE --to evidence/atari100k --env pong
-#   --env breakout --env freeway   (and --to evidence/paper --env maze16 --env maze8).
+#   --env breakout --env freeway --snapshots figures   (and --to evidence/paper --env maze16
+#   --env maze8 --snapshots figures: snapshots only of the runs an activation figure reads).
 # Near a stretch's end, benchmarks/lane_next.sh gives a lane a run from the other's list.
 set -u
 lane=${1:?usage: lanes.sh a|b STORE CODE LOG}

@@ -62,3 +62,34 @@ def test_export_import_round_trip_and_a_conflicting_run_is_refused(tmp_path, cli
         bank.copy_runs([Store(bankdir)], Store(work))
     bad = cli("import", tmp_path / "nothing", "--results-dir", work)
     assert bad.exit_code == 2 and "not a results store" in bad.output
+
+
+def test_export_figures_banks_snapshots_only_of_the_runs_an_activation_figure_draws(
+    tmp_path, cli, copy_smoke_runs
+):
+    src = tmp_path / "src"
+    copy_smoke_runs(src, ("base", "one-step", "iterative"))
+    bankdir = tmp_path / "bank"
+    res = cli("export", "--results-dir", src, "--to", bankdir, "--snapshots", "figures")
+    assert res.exit_code == 0 and "3 runs copied" in res.output, res.output
+    kept = {}
+    for m in Store(bankdir).manifests():
+        assert m.dir is not None
+        kept[m.method] = sorted(p.name for p in m.dir.glob("_snapshots/*.pt"))
+        source = sorted(p.name for p in (src / "runs" / m.dir.name).glob("_snapshots/*.pt"))
+        assert source  # every smoke run keeps snapshots in its own store
+        if m.method != "iterative":  # fig6.1 draws maze8 one-step and base: theirs stay
+            assert kept[m.method] == source
+    assert kept["iterative"] == []  # no activation figure draws iterative: none banked
+    final = next(bankdir.glob("runs/*one-step*/_snapshots/final.pt"))
+    assert sorted(torch.load(final, weights_only=True)["q"]) == sorted(
+        f"conv{i}.{t}" for i in (1, 2, 3) for t in ("weight", "bias")
+    )
+    assert cli("verify", "--results-dir", bankdir).exit_code == 0
+    figs = tmp_path / "figs"
+    r = cli("plot", "fig6.1", "--results-dir", bankdir, "--figures-dir", figs)
+    assert r.exit_code == 0 and (figs / "fig6.1.png").stat().st_size > 5_000, r.output
+    bad = cli("export", "--results-dir", src, "--to", tmp_path / "b2", "--snapshots", "some")
+    assert bad.exit_code == 2
+    assert "--snapshots some: unknown (valid: conv, figures, all, none)" in bad.output
+    assert not (tmp_path / "b2").exists()

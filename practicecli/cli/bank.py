@@ -32,7 +32,12 @@ def export_runs(
     to: Annotated[Path, typer.Option("--to", help="The directory to write into.")] = Path(),
     results_dir: ResultsDir = Path("results"),
     snapshots: Annotated[
-        str, typer.Option("--snapshots", help="conv (conv layers only), all or none.")
+        str,
+        typer.Option(
+            "--snapshots",
+            help="conv (conv layers only), figures (conv layers of the runs an activation "
+            "figure draws, none of the others), all or none.",
+        ),
     ] = "conv",
     env: Annotated[
         list[str] | None,
@@ -64,8 +69,10 @@ def export_runs(
     for e in env or []:
         if e not in ENVS:
             raise UsageError(f"--env {e}: unknown (valid: {', '.join(ENVS)})")
+    from practicecli.thesis.experiments import snapshot_keys
+
     mode: bank.SnapshotMode = snapshots  # type: ignore[assignment]  # checked by copy_runs
-    report = bank.copy_runs([src], store.Store(to), mode, "--to", env or None)
+    report = bank.copy_runs([src], store.Store(to), mode, "--to", env or None, snapshot_keys())
     _print_copy(report, f"exported to {to}")
 
 

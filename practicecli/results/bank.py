@@ -3,10 +3,11 @@
 ``export`` copies every finished run of a store into another directory (a store of its
 own: ``pandas.read_parquet("<dir>/runs")`` reads it, and ``--results-dir <dir>`` plots
 from it): episode rows, step logs, manifests and snapshots (conv layers only unless
-asked). ``import`` adds runs from such directories to a working store. Both skip a run
-already present with identical rows and refuse, before writing anything, a run whose
-rows differ: two runs with one identity and different rows mean different code or
-arithmetic, and neither may silently replace the other.
+asked; ``figures`` keeps them only for the runs an activation figure draws). ``import``
+adds runs from such directories to a working store. Both skip a run already present
+with identical rows and refuse, before writing anything, a run whose rows differ: two
+runs with one identity and different rows mean different code or arithmetic, and
+neither may silently replace the other.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import io
 import os
 import shutil
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -24,8 +26,8 @@ import torch
 from practicecli.errors import RunFailure, UsageError
 from practicecli.results import files, integrity, store
 
-SnapshotMode = Literal["conv", "all", "none"]
-SNAPSHOT_MODES = ("conv", "all", "none")
+SnapshotMode = Literal["conv", "figures", "all", "none"]
+SNAPSHOT_MODES = ("conv", "figures", "all", "none")
 CONV_PREFIXES = ("conv1.", "conv2.", "conv3.")
 
 
@@ -64,15 +66,28 @@ def _env_of(run: store.RunDir) -> str | None:
     return None if m is None else m.env
 
 
+def _run_mode(
+    run: store.RunDir, mode: SnapshotMode, drawn: Collection[tuple[str, str]]
+) -> SnapshotMode:
+    """The snapshot mode of one run: ``figures`` is ``conv`` for a run whose (env, method)
+    is in ``drawn`` and ``none`` for the rest."""
+    if mode != "figures":
+        return mode
+    m = run.manifest()
+    return "conv" if m is not None and (m.env, m.method) in drawn else "none"
+
+
 def copy_runs(
     sources: list[store.Store],
     dest: store.Store,
     snapshots: SnapshotMode = "all",
     dest_flag: str = "--results-dir",
     envs: list[str] | None = None,
+    drawn: Collection[tuple[str, str]] = (),
 ) -> CopyReport:
     """Copy the finished runs of ``sources`` into ``dest`` (see the module docstring);
     ``dest_flag`` is the option that named ``dest``, for the error if it cannot be written.
+    ``drawn``: the (env, method) pairs whose snapshots a figure reads, for ``figures``.
 
     Every conflict is found before anything is written; each run is written into a
     hidden directory and renamed into place, so a crash leaves no half-copied run.
@@ -129,9 +144,10 @@ def copy_runs(
             for f in (run.episodes_path, run.steps_path):
                 if f.exists():
                     files.write_bytes(tmp.path / f.name, f.read_bytes())
-            if snapshots != "none":
+            mode = _run_mode(run, snapshots, drawn)
+            if mode != "none":
                 for snap in run.snapshots():
-                    tmp.write_snapshot(snap.stem, _snapshot_bytes(snap, snapshots))
+                    tmp.write_snapshot(snap.stem, _snapshot_bytes(snap, mode))
             manifest = run.manifest()
             assert manifest is not None
             manifest.files = integrity.file_hashes(tmp)  # of the files as copied

@@ -255,6 +255,12 @@ def needs_runs(fig: Figure) -> bool:
     return fig.kind in ("reward", "epsilon", "activations")
 
 
+def snapshot_keys() -> set[tuple[str, str]]:
+    """The (env, method) pairs whose snapshots a figure reads: the activation figures'
+    runs (``practice export --snapshots figures`` banks snapshots of these only)."""
+    return {k for fig in FIGURES.values() if fig.kind == "activations" for k in fig.run_keys()}
+
+
 def plan_runs(
     targets: list[str],
     profile: str,
