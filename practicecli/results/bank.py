@@ -67,14 +67,13 @@ def _env_of(run: store.RunDir) -> str | None:
 
 
 def _run_mode(
-    run: store.RunDir, mode: SnapshotMode, drawn: Collection[tuple[str, str]]
+    m: store.Manifest, mode: SnapshotMode, drawn: Collection[tuple[str, str]]
 ) -> SnapshotMode:
     """The snapshot mode of one run: ``figures`` is ``conv`` for a run whose (env, method)
     is in ``drawn`` and ``none`` for the rest."""
     if mode != "figures":
         return mode
-    m = run.manifest()
-    return "conv" if m is not None and (m.env, m.method) in drawn else "none"
+    return "conv" if (m.env, m.method) in drawn else "none"
 
 
 def copy_runs(
@@ -144,12 +143,12 @@ def copy_runs(
             for f in (run.episodes_path, run.steps_path):
                 if f.exists():
                     files.write_bytes(tmp.path / f.name, f.read_bytes())
-            mode = _run_mode(run, snapshots, drawn)
+            manifest = run.manifest()
+            assert manifest is not None
+            mode = _run_mode(manifest, snapshots, drawn)
             if mode != "none":
                 for snap in run.snapshots():
                     tmp.write_snapshot(snap.stem, _snapshot_bytes(snap, mode))
-            manifest = run.manifest()
-            assert manifest is not None
             manifest.files = integrity.file_hashes(tmp)  # of the files as copied
             tmp.record(manifest)
         for name in todo:
