@@ -96,7 +96,7 @@ def test_report_withholds_the_sensitivity_verdict_until_its_three_seeds(tmp_path
     _write(results, "breakout", "one-step-practice4x", 0, [8.0])
     text = report.build_report(results)
     line = next(ln for ln in text.splitlines() if ln.startswith("Sensitivity arm"))
-    assert "4x 0.219, one-step 0.115 over seeds 0; difference 95% CI [0.104, 0.104]" in line
+    assert "4x 0.219, one-step 0.115 over seeds 0; difference 0.104 (one seed, no interval)" in line
     assert line.endswith("→ **inconclusive (only 1 of 3 seeds); the numbers lean: sensitive**")
 
 
@@ -217,6 +217,31 @@ def test_report_section_counts_a_single_seed_in_the_singular(tmp_path):
     line = next(ln for ln in text.splitlines() if ln.startswith("- freeway: one-step mean"))
     assert "one-step mean HNS 0.000 (1 seed), base 1.000 (2 seeds)" in line, line
     assert line.endswith("→ **inconclusive (only 1 seed); the numbers lean: no**"), line
+    # the anchors table gives one seed no interval, two seeds one
+    anchors = text[text.index("## Atari 100k") :]
+    row = next(ln for ln in anchors.splitlines() if ln.startswith("| freeway"))
+    assert "| 0 (one seed, no interval; HNS 0.000) |" in row, row
+    assert "| 29.6 [29.6, 29.6] (n=2; HNS 1.000) |" in row, row
+    iqm = [ln for ln in anchors.splitlines() if ln.startswith(("- base (", "- one-step ("))]
+    assert iqm == [
+        "- base (freeway): IQM HNS 1.000 [95% CI 1.000, 1.000]",
+        "- one-step (freeway): IQM HNS 0.000 (one seed per game, no interval)",
+    ], iqm
+
+
+def test_the_sensitivity_arm_on_one_seed_prints_no_interval(tmp_path):
+    from practicecli.thesis import report
+
+    results = Store(tmp_path / "r")
+    results.ensure_writable()
+    _write(results, "breakout", "one-step", 0, [4.58])  # (4.58 - 1.7) / 28.8 = 0.100
+    _write(results, "breakout", "one-step-practice4x", 0, [7.46])  # 0.200
+    text = report.build_report(results)
+    line = next(ln for ln in text.splitlines() if ln.startswith("Sensitivity arm"))
+    assert line.endswith(
+        "4x 0.200, one-step 0.100 over seeds 0; difference 0.100 (one seed, no interval) "
+        "→ **inconclusive (only 1 of 3 seeds); the numbers lean: sensitive**"
+    ), line
 
 
 def test_the_docs_anchors_table_is_the_modules():

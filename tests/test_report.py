@@ -264,6 +264,14 @@ def test_claim4_with_a_quick_16x16_panel_is_judged_and_caveated(results, tmp_pat
         "inconclusive (runs missing: maze16/base; make them with "
         "`practice run fig5.10 --env maze16 --seeds 5 --profile quick --reading careful`)"
     )
+    # a pair of the rule with some seeds but not 5 is named beside the missing ones
+    one_step = resolve("maze16", "one-step", "quick", None, "careful")
+    for m in [m for m in results.find_runs(one_step) if m.seed in (3, 4)]:
+        shutil.rmtree(m.dir)
+    out = report._compared_claim(results, claim, None, careful)
+    assert str(out.verdict).endswith(
+        "--reading careful`; fewer than 5 seeds so far: maze16/one-step (3 of 5))"
+    )
 
 
 def test_a_panel_without_runs_takes_the_profile_of_the_runs_there_are(results):

@@ -223,11 +223,16 @@ def question_lines(results: Store) -> list[str]:
         b = final_hns(one)[[one.seeds.index(s) for s in seeds]]
         sa, sb, (lo, hi) = float(np.mean(a)), float(np.mean(b)), stats.bootstrap_ci(a - b)
         n = int(np.isfinite(a - b).sum())
+        diff = (
+            f"difference 95% CI [{_f(lo)}, {_f(hi)}]"
+            if n > 1
+            else f"difference {_f(sa - sb)} (one seed, no interval)"
+        )
         out += [
             "",
             f"Sensitivity arm (`one-step-practice4x`, rule: {SENSITIVITY_RULE}): "
             f"4x {_f(sa)}, one-step {_f(sb)} over seeds {', '.join(map(str, seeds))}; "
-            f"difference 95% CI [{_f(lo)}, {_f(hi)}] → **{sensitivity_verdict(lo, hi, n)}**",
+            f"{diff} → **{sensitivity_verdict(lo, hi, n)}**",
         ]
     else:
         out += ["", "Sensitivity arm (`one-step-practice4x`): runs missing."]
@@ -283,11 +288,13 @@ def anchors_lines(results: Store) -> list[str]:
                 cells.append("-")
                 continue
             mean, lo, hi, n = _mean_ci(scores)
-            cells.append(
-                "no final evaluation"
-                if n == 0
-                else f"{_g(mean)} [{_g(lo)}, {_g(hi)}] (n={n}; HNS {float(hns(game, mean)):.3f})"
-            )
+            norm = f"HNS {float(hns(game, mean)):.3f}"
+            if n == 0:
+                cells.append("no final evaluation")
+            elif n == 1:  # one seed has no interval over seeds
+                cells.append(f"{_g(mean)} (one seed, no interval; {norm})")
+            else:
+                cells.append(f"{_g(mean)} [{_g(lo)}, {_g(hi)}] (n={n}; {norm})")
         out.append(f"| {game} | " + " | ".join(cells) + " |")
     out += [
         "",
@@ -306,7 +313,8 @@ def anchors_lines(results: Store) -> list[str]:
             h = hns(g, ours[arm][g])
             matrix[: len(h), j] = h
         point, lo, hi = stats.stratified_iqm_ci(matrix)
-        out.append(f"- {arm} ({', '.join(games)}): IQM HNS {_f(point)} [95% CI {_f(lo)}, {_f(hi)}]")
+        ci = f"[95% CI {_f(lo)}, {_f(hi)}]" if n > 1 else "(one seed per game, no interval)"
+        out.append(f"- {arm} ({', '.join(games)}): IQM HNS {_f(point)} {ci}")
     for m in PUBLISHED:
         vals = np.array([[float(hns(g, PUBLISHED[m][g][0])) for g in GAMES]])
         out.append(f"- {m} (published means, the three games): mean HNS {_f(float(vals.mean()))}")

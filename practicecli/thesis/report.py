@@ -84,13 +84,16 @@ def feasible(reading: Reading) -> bool:
     return all(not _infeasible(c, reading) for c in CLAIMS)
 
 
-def _missing(fig: experiments.Figure, fr: analysis.FigureRuns, found: bool) -> Outcome | None:
-    """The inconclusive outcome where some of ``fr``'s runs are missing (``found``: some
-    of the rule's runs are there), None where none is."""
+def _missing(fr: analysis.FigureRuns, found: bool, needed: set) -> Outcome | None:
+    """Inconclusive where some of ``fr``'s runs are missing (``found``: some of the rule's
+    are there), naming too the rule's pairs short of ``MIN_SEEDS`` seeds; else None."""
     if not fr.missing:
         return None
     which = ", ".join(f"{e}/{m}" for e, m in fr.missing)
     why = f"runs missing: {which}; make them with {analysis.missing_commands(fr)}"
+    if short := [(k, r) for k, r in fr.runs.items() if k in needed and len(r.seeds) < MIN_SEEDS]:
+        few = ", ".join(f"{e}/{m} ({len(r.seeds)} of {MIN_SEEDS})" for (e, m), r in short)
+        why += f"; fewer than {MIN_SEEDS} seeds so far: {few}"
     verdict = Verdict("inconclusive", caveats=(why,), runs_missing=True, runs_found=found)
     return Outcome([], verdict)
 
@@ -108,7 +111,7 @@ def _compared_claim(
         fig = experiments.get_figure(fid)
         fr = analysis.load_figure_runs(results, fig, profile, reading=reading)
         fr.missing = [k for k in fr.missing if k in needed]  # only what the rule compares
-        gone = _missing(fig, fr, bool(runs) or any(k in needed for k in fr.runs))
+        gone = _missing(fr, bool(runs) or any(k in needed for k in fr.runs), needed)
         if gone:
             return gone
         runs |= fr.runs
