@@ -84,7 +84,7 @@ def feasible(reading: Reading) -> bool:
     return all(not _infeasible(c, reading) for c in CLAIMS)
 
 
-def _missing(fr: analysis.FigureRuns, found: bool, needed: set) -> Outcome | None:
+def _missing(fr: analysis.FigureRuns, found: bool, needed: set[tuple[str, str]]) -> Outcome | None:
     """Inconclusive where some of ``fr``'s runs are missing (``found``: some of the rule's
     are there), naming too the rule's pairs short of ``MIN_SEEDS`` seeds; else None."""
     if not fr.missing:
