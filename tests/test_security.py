@@ -193,3 +193,33 @@ def test_import_refuses_what_reaches_outside_the_store(tmp_path, cli, case):
     (line,) = [ln for ln in res.output.splitlines() if ln.startswith("error:")]
     assert want in line, line
     assert _listing(dest) == before
+
+
+def test_export_of_a_live_store_skips_the_checkpoint_a_lane_is_writing(tmp_path, cli):
+    """A lane writes its checkpoint (~1 GB on Atari) atomically through a temporary
+    ``._checkpoint.pt.tmp<pid>``; exporting the store at that moment copies the finished
+    runs and names the one in progress. The temporary of any other file is still checked."""
+    done = _store_with_one_run(tmp_path)
+    live = done.parent / done.name.replace("-s", "-s9")  # a second run, in progress
+    shutil.copytree(done, live)
+    m = json.loads((live / "_manifest.json").read_text())
+    m |= {"run_id": live.name, "status": "interrupted"}
+    (live / "_manifest.json").write_text(json.dumps(m))
+    for name in ("_checkpoint.pt", "._checkpoint.pt.tmp4242"):  # sparse: no disk used
+        with open(live / name, "wb") as fh:
+            fh.truncate(integrity.MAX_FILE_BYTES + 1)
+    res = cli("export", "--results-dir", tmp_path / "src", "--to", tmp_path / "ex")
+    assert res.exit_code == 0, res.output
+    assert "1 runs copied" in res.output and f"(unfinished): {live.name}" in res.output
+    assert sorted(p.name for p in (tmp_path / "ex" / "runs").iterdir()) == [done.name]
+    for name in (".episodes.parquet.tmp7", "._checkpoint.pt.tmpX"):  # not a checkpoint's write
+        with open(live / name, "wb") as fh:
+            fh.truncate(integrity.MAX_FILE_BYTES + 1)
+        res = cli("export", "--results-dir", tmp_path / "src", "--to", tmp_path / "ex2")
+        assert res.exit_code == 1, res.output
+        (line,) = [ln for ln in res.output.splitlines() if ln.startswith("error:")]
+        assert f"{name}: refused" in line and "far beyond" in line, line
+        assert not (tmp_path / "ex2" / "runs").exists() or not any(
+            (tmp_path / "ex2" / "runs").iterdir()
+        )
+        (live / name).unlink()

@@ -13,6 +13,7 @@ import hashlib
 import io
 import json
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,7 @@ from practicecli.errors import RunFailure
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary ``.name`` beside ``path``; fsync and rename it on success."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")  # partial_target's pattern
     try:
         yield tmp
         with open(tmp, "rb+") as fh:
@@ -43,6 +44,15 @@ def atomic_path(path: Path) -> Iterator[Path]:
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+
+
+_PARTIAL = re.compile(r"\.(.+)\.tmp[0-9]+")
+
+
+def partial_target(name: str) -> str | None:
+    """The file whose write under way ``name`` is (``atomic_path``'s temporary), else None."""
+    m = _PARTIAL.fullmatch(name)
+    return m.group(1) if m else None
 
 
 def remove_partial_files(directory: Path) -> list[Path]:

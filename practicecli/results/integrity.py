@@ -35,6 +35,13 @@ def _bad_name(name: str) -> bool:
     return name in ("", ".", "..") or "/" in name or "\\" in name or "\x00" in name
 
 
+def _skipped(name: str) -> bool:
+    """A run in progress's own file, its hash, or the write of one under way (a lane
+    writing its checkpoint while a live store is exported)."""
+    target = files.partial_target(name)
+    return name in SKIPPED or name.endswith(".sha256") or (target is not None and target in SKIPPED)
+
+
 def check_run_dir(run: store.RunDir) -> None:
     """Refuse (RunFailure, one line naming the path) a run directory that is anything but
     plain files in plain directories of a plausible size."""
@@ -60,7 +67,7 @@ def check_run_dir(run: store.RunDir) -> None:
         if not stat.S_ISREG(mode):
             raise RunFailure(f"{entry}: refused, not a regular file (a device, fifo or socket)")
         size = entry.lstat().st_size
-        if entry.name in SKIPPED or entry.name.endswith(".sha256"):
+        if _skipped(entry.name):
             continue
         if size > MAX_FILE_BYTES:
             raise RunFailure(
