@@ -11,7 +11,8 @@
 # benchmarks/gpu_maze16.sh). Lane b (issue 37): the
 # Atari runs at the quick profile (100k agent steps): any checkpointed one first (so a
 # stretch finishes what the last one began), then claim 2's, Breakout's, the
-# sensitivity arm, fig5.12 and fig5.13 (lane a takes the arm last). Finished runs are
+# sensitivity arm, fig5.12 and fig5.13 (lane a takes the arm last), then the maze16 paper
+# runs from the other end of lane a's (base, one-step, iterative). Finished runs are
 # skipped, unfinished ones resume from their checkpoints; a run the other lane holds is
 # skipped, so two lanes on one list share it. Stop a lane with SIGINT to its python
 # process (the run checkpoints and the lane stops), never SIGKILL.
@@ -97,6 +98,10 @@ case $lane in
     run fig5.10 --env maze16 --method iterative --profile paper --seeds 5 &&
     run fig5.10 --env maze16 --method one-step --profile paper --seeds 5 &&
     run fig5.10 --env maze16 --method base --profile paper --seeds 5 ;;
-  b) atari ;;
+  b)  # then the same maze16 runs from the other end, so no core idles once Atari is done
+    atari &&
+    run fig5.10 --env maze16 --method base --profile paper --seeds 5 &&
+    run fig5.10 --env maze16 --method one-step --profile paper --seeds 5 &&
+    run fig5.10 --env maze16 --method iterative --profile paper --seeds 5 ;;
   *) echo "lanes.sh: unknown lane '$lane' (valid: a, b)" >&2; exit 2 ;;
 esac
