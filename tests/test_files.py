@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 
 import pandas as pd
 import pyarrow as pa
@@ -25,11 +26,21 @@ def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path):
 
 def test_a_killed_writers_leftovers_are_removed(tmp_path):
     (tmp_path / "keep.json").write_text("{}")
-    for name in (".x.json.tmp123", ".episodes.parquet.tmp9"):
+    for name in (".x.json.tmp123", ".episodes.parquet.tmp9", ".notes.tmpX", ".tmp5"):
         (tmp_path / name).write_text("half")
     gone = sorted(p.name for p in files.remove_partial_files(tmp_path))
     assert gone == [".episodes.parquet.tmp9", ".x.json.tmp123"]
-    assert [p.name for p in tmp_path.iterdir()] == ["keep.json"]
+    # not a partial write's name (no pid, or no file it would become): left alone
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".notes.tmpX", ".tmp5", "keep.json"]
+
+
+def test_the_temporary_a_write_goes_through_is_the_name_partial_target_reads(tmp_path):
+    path = tmp_path / "_checkpoint.pt"
+    with files.atomic_path(path) as tmp:
+        assert tmp.name == f"._checkpoint.pt.tmp{os.getpid()}"
+        assert files.partial_target(tmp.name) == "_checkpoint.pt"
+        tmp.write_bytes(b"x")
+    assert files.partial_target("._checkpoint.pt.tmp") is None  # no pid: not ours
 
 
 def test_tables_round_trip_and_a_corrupt_one_is_one_line(tmp_path):

@@ -29,7 +29,7 @@ from practicecli.errors import RunFailure
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary ``.name`` beside ``path``; fsync and rename it on success."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")  # partial_target's pattern
+    tmp = path.with_name(partial_name(path.name, os.getpid()))
     try:
         yield tmp
         with open(tmp, "rb+") as fh:
@@ -46,7 +46,12 @@ def atomic_path(path: Path) -> Iterator[Path]:
             tmp.unlink()
 
 
-_PARTIAL = re.compile(r"\.(.+)\.tmp[0-9]+")
+def partial_name(name: str, pid: int) -> str:
+    """The temporary that process ``pid`` writes ``name`` through: ``.name.tmp<pid>``."""
+    return f".{name}.tmp{pid}"
+
+
+_PARTIAL = re.compile(r"\.(.+)\.tmp[0-9]+")  # partial_name's names, and only those
 
 
 def partial_target(name: str) -> str | None:
@@ -56,9 +61,12 @@ def partial_target(name: str) -> str | None:
 
 
 def remove_partial_files(directory: Path) -> list[Path]:
-    """Temporary files of writes a kill interrupted (their writer is gone)."""
+    """Temporary files of writes a kill interrupted (their writer is gone); a file that
+    only looks like one (``.notes.tmpX``) is someone else's and stays."""
     gone = []
-    for tmp in directory.glob(".*.tmp*"):
+    for tmp in sorted(directory.glob(".*")):
+        if partial_target(tmp.name) is None:
+            continue
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
             gone.append(tmp)
