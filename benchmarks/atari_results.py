@@ -201,6 +201,19 @@ def gallery(done: list[str]) -> str:
     return "\n".join(lines)
 
 
+HEADING = "## Atari at 100k agent steps (issue 37)"  # docs/results.md's section
+
+
+def heading(complete: bool) -> str:
+    return HEADING if complete else f"{HEADING}: in progress"
+
+
+def anchor(complete: bool) -> str:
+    """The section's anchor as mkdocs (and GitHub) make it from ``heading``."""
+    words = re.sub(r"[^a-z0-9 -]", "", heading(complete)[3:].lower())
+    return re.sub(r" +", "-", words.strip())
+
+
 def readme_block(results: store.Store, done: list[str] | None = None) -> str:
     from practicecli.thesis import report
 
@@ -219,8 +232,8 @@ def readme_block(results: store.Store, done: list[str] | None = None) -> str:
     return "\n".join([
         "**Atari, at 100k agent steps** (the `quick` profile: the Atari 100k benchmark's "
         "budget, 1/20 of the thesis's; [what 100k can and cannot show](docs/atari100k.md)). "
-        f"{n} of the {total} runs are banked in `evidence/atari100k` "
-        "([which](docs/results.md#atari-at-100k-agent-steps-issue-37-in-progress)). "
+        + (f"All {total} runs are banked" if n == total else f"{n} of the {total} runs are banked")
+        + f" in `evidence/atari100k` ([which](docs/results.md#{anchor(n == total)})). "
         "`practice report --results-dir evidence/atari100k` judges the Atari claims, "
         "inconclusive at this budget as declared:",
         "",
@@ -229,8 +242,11 @@ def readme_block(results: store.Store, done: list[str] | None = None) -> str:
         f"steps: {'; '.join(answers)}. Our scores sit beside Random, Human, Dopamine's DQN, "
         "DER, DrQ(ε) and SPR in the report's anchors table.",
         *(["", "Drawn from `evidence/atari100k` by `practice plot FIG --results-dir "
-           "evidence/atari100k --profile quick` (each figure once all its runs are banked; "
-           "[the others](docs/results.md#atari-figures)):", "", gallery(done)] if done else []),
+           "evidence/atari100k --profile quick` "
+           + ("(all six figures of the Atari half):" if n == total else
+              "(each figure once all its runs are banked; "
+              "[the others](docs/results.md#atari-figures)):"), "", gallery(done)]
+          if done else []),
     ])  # fmt: skip
 
 
@@ -241,12 +257,13 @@ def main() -> None:
     np.seterr(all="ignore")
     have = banked(results)
     done = draw(results, have, "--redraw" in sys.argv)
-    page = markdown.splice(PAGE.read_text(), "atari runs", runs_block(results))
+    n, total, _ = counts(results)
+    page = PAGE.read_text().replace(f"\n{heading(False)}\n", f"\n{heading(n == total)}\n")
+    page = markdown.splice(page, "atari runs", runs_block(results))
     PAGE.write_text(markdown.splice(page, "atari figures", figures_block(have, done)))
     README.write_text(
         markdown.splice(README.read_text(), "atari gallery", readme_block(results, done))
     )
-    n, total, _ = counts(results)
     print(f"{n} of {total} runs banked; wrote {PAGE.relative_to(ROOT)} and README.md")
 
 

@@ -315,6 +315,9 @@ def test_the_readme_and_results_page_say_what_the_banked_store_holds():
     page = root / "docs" / "results.md"
     assert block(page, "atari runs") == mod.runs_block(results).strip()
     assert block(page, "atari figures") == mod.figures_block(have, done).strip()
+    n, total, _ = mod.counts(results)  # the README's link lands on the section's heading
+    assert f"\n{mod.heading(n == total)}\n" in page.read_text()
+    assert f"docs/results.md#{mod.anchor(n == total)})" in readme
     from practicecli.thesis import experiments
 
     for fig in done:
