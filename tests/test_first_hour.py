@@ -439,7 +439,10 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
 
     SMOKE_CAP = resolve("maze8", "base", "smoke").env.max_episode_steps
     env = {"PRACTICE_RATES_CACHE": str(tmp_path / "cache.json"), "PRACTICE_RATES": ""}
-    before = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", env=env)
+    # an empty store: the checkout's results/ may hold this CPU's finished runs (the
+    # README's main job, run before the tests), whose rates the estimates would use
+    empty = ("--results-dir", tmp_path / "empty")
+    before = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", *empty, env=env)
     assert "not this machine (`practice bench calibrate` measures" in before.output
     copy_smoke_runs(tmp_path / "R", ("base",))
     r = invoke("bench", "calibrate", "--env", "maze8", "--json",
@@ -456,7 +459,7 @@ def test_calibrate_measures_this_machine_and_the_estimates_use_it(tmp_path, copy
     bad = invoke("bench", "calibrate", "--env", "maze9", env=env)
     assert bad.exit_code == 2 and "--env maze9: unknown environment" in bad.output
     assert all(x["value"] > 0 for x in body["rates"])
-    after = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", env=env)
+    after = invoke("run", "fig5.5", "--profile", "quick", "--dry-run", *empty, env=env)
     assert "at this machine's own rates (" in after.output
     from practicecli.run import costs
 

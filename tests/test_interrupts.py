@@ -11,6 +11,9 @@ from practicecli.run import interrupts
 
 
 def test_a_signal_inside_deferred_is_recorded_and_a_second_one_stops_at_once():
+    # what was there before: Python's own handler, or SIG_IGN where the suite was started
+    # in the background of a script (`nohup pytest &` ignores SIGINT for its children)
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     with interrupts.deferred():
         assert interrupts.pending() is None
         os.kill(os.getpid(), signal.SIGTERM)
@@ -19,4 +22,4 @@ def test_a_signal_inside_deferred_is_recorded_and_a_second_one_stops_at_once():
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
     assert interrupts.pending() is None  # cleared, and the old handlers are back
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert {s: signal.getsignal(s) for s in before} == before
