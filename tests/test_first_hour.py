@@ -82,8 +82,10 @@ def test_yes_and_off_a_terminal_start_without_asking(tmp_path):
     assert "Start it?" not in shown and "done" in shown
 
 
-def test_the_dry_run_names_each_figure_it_plans():
-    r = invoke("run", "fig5.12", "fig5.13", "--seeds", 1, "--profile", "quick", "--dry-run")
+def test_the_dry_run_names_each_figure_it_plans(tmp_path):
+    # an empty store: the plan does not depend on what the checkout's results/ holds
+    r = invoke("run", "fig5.12", "fig5.13", "--seeds", 1, "--profile", "quick", "--dry-run",
+               "--results-dir", tmp_path / "R")  # fmt: skip
     assert r.exit_code == 0, r.output
     rows = [ln.split("│")[1:3] for ln in r.output.splitlines() if ln.count("│") > 4]
     by_run = {run.strip(): fig.strip() for fig, run in rows}
