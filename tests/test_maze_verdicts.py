@@ -1,6 +1,6 @@
 """Issue 38's additions to the report, on hand-made stores: every verdict under every
-reading (markdown and HTML) where two readings disagree, the attribution arm's declared
-rule, claim 1's declared final seed count, and the secondary 'stays above' metric."""
+reading (markdown and HTML) where two readings disagree, claim 1's declared final seed
+count, and the secondary 'stays above' metric (the attribution arm: test_arms.py)."""
 
 from __future__ import annotations
 
@@ -75,30 +75,6 @@ def test_one_reading_only_gives_no_table(results):
     maze(results, "maze8", "one-step", [30, 31, 32, 33, 34], reading="eps-per-step")
     maze(results, "maze8", "base", [100, 101, 102, 103, 104], reading="eps-per-step")
     assert "## Every verdict under every reading" not in report.build_report(results)
-
-
-def test_attribution_arm_on_hand_made_runs_says_the_lock(results):
-    # the locked one-step and iterative reach 0 together, well before one-step
-    for arm, switches in (
-        ("one-step-locked", [15, 16, 17, 18, 19]),
-        ("iterative", [15, 16, 17, 18, 19]),
-        ("one-step", [40, 41, 42, 43, 44]),
-        ("base", [40, 41, 42, 43, 44]),
-    ):
-        maze(results, "maze8", arm, switches, reading="eps-per-step")
-    for arm in ("base", "one-step", "iterative"):  # claim 4's 16x16 panel
-        maze(results, "maze16", arm, [50, 51, 52, 53, 54], reading="eps-per-step")
-    text = report.build_report(results)
-    section = text[text.index("## The attribution arm") :].split("\n## ")[0]
-    assert "- **Attribution: the lock**" in section
-    # a seed switching up at episode k first has ten +10 games in its window at episode
-    # k + 10 (1-based): medians 17 + 10 = 27 and 42 + 10 = 52
-    assert "one-step-locked median 27.0, one-step 52.0" in section
-    assert "→ less (one-step-locked vs one-step): **supported**" in section
-    assert "→ equal (iterative vs one-step-locked): **supported**" in section
-    assert "→ less (iterative vs one-step-locked): **inconclusive**" in section
-    claim4 = text[text.index("## Claim 4") :].split("\n## ")[0]
-    assert "(the attribution arm, `one-step-locked`, see its section): **the lock**" in claim4
 
 
 def test_claim1_is_provisional_until_its_ten_declared_seeds(results):

@@ -182,6 +182,11 @@ def claim7_combined(
     return caveated(combined, seeds, profiles, partial)
 
 
+def n_seeds(n: int, what: str = "") -> str:
+    """ "1 seed", "5 seeds", "3 paper seeds" (``what`` "paper ")."""
+    return f"{n} {what}seed{'' if n == 1 else 's'}"
+
+
 def caveated(
     verdict: Verdict, seeds: set[int], profiles: Mapping[str, str], caveats: Sequence[str] = ()
 ) -> Verdict:
@@ -192,8 +197,7 @@ def caveated(
     where they differ, each shrunk one is named with its environment."""
     caveats = list(caveats)
     if seeds and min(seeds) < MIN_SEEDS:
-        n = min(seeds)
-        caveats.append(f"only {n} seed{'' if n == 1 else 's'}")
+        caveats.append(f"only {n_seeds(min(seeds))}")
     shrunk = {env: p for env, p in profiles.items() if p != "paper"}
     if len(set(profiles.values())) > 1:  # panels at different profiles: name the shrunk ones
         caveats += [f"shrunk profile `{p}` for {env}" for env, p in shrunk.items()]

@@ -30,7 +30,7 @@ from practicecli.results import markdown, stats, store
 from practicecli.specs import readings
 from practicecli.specs.profiles import resolve
 from practicecli.specs.readings import Reading
-from practicecli.thesis import analysis, atari100k, attribution, experiments, oracle
+from practicecli.thesis import analysis, arms, atari100k, experiments, oracle
 from practicecli.thesis.claims import (
     CLAIM7_RULE,
     CLAIMS,
@@ -51,6 +51,7 @@ from practicecli.thesis.judging import (
     describe,
     fmt,
     judge_comparison,
+    n_seeds,
     per_seed_stay,
 )
 
@@ -144,7 +145,7 @@ def _compared_claim(
         env, methods = claim.convergence_levels
         levels = ", ".join(f"{m} {fmt(convergence_level(runs[(env, m)]))}" for m in methods)
         lines.append(f"- {env} convergence levels (the figure's dotted lines): {levels}")
-    lines += _attribution_note(claim, results)
+    lines += arms.attribution_note(claim, results)
     judged = dict.fromkeys((c.env, m) for c in claim.comparisons for m in (c.a, c.b))
     lines.append(f"- made on: {analysis.devices_words([runs[k] for k in judged])}")
     verdict = caveated(Verdict(combine(verdicts)), seeds, profiles)
@@ -162,25 +163,6 @@ def _compared_claim(
             else f"; provisional: {n} of the {final} seeds declared for its final verdict"
         )
     return Outcome(lines, verdict, context)
-
-
-def _attribution_note(claim: Claim, results: store.Store) -> list[str]:
-    """Where a claim compares iterative with one-step on the arm's maze: what the arm
-    attributes iterative's gain to (its own section gives the numbers)."""
-    c = attribution.SAME
-    if not any((x.env, x.a, x.b) == (c.env, "iterative", "one-step") for x in claim.comparisons):
-        return []
-    j = attribution_judged(results)
-    if j is None:
-        return [
-            f"- {c.env}: what iterative's difference from one-step is, the attribution arm "
-            f"(`one-step-locked`, at the {attribution.PROFILE} profile), is not judged here: "
-            "its section says which runs it needs"
-        ]
-    return [
-        f"- {c.env}: what iterative's difference from one-step is (the attribution arm, "
-        f"`one-step-locked`, see its section): **{j[0]}**"
-    ]
 
 
 def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) -> list[str]:
@@ -207,16 +189,12 @@ def _staying(claim: Claim, runs: Mapping[tuple[str, str], analysis.MethodRuns]) 
     return out
 
 
-def _n_seeds(n: int, what: str = "") -> str:
-    return f"{n} {what}seed{'' if n == 1 else 's'}"
-
-
 def _seeds_per_run(counts: dict[str, int]) -> str:
     """How many seeds the judged arms have: "5 seeds per run", or where they differ
     (every banked seed is judged) "5 seeds per run, 7 for maze8/one-step"."""
     low = min(counts.values())
     more = " and ".join(f"{n} for {k}" for k, n in counts.items() if n != low)
-    return f"{_n_seeds(low)} per run" + (f", {more}" if more else "")
+    return f"{n_seeds(low)} per run" + (f", {more}" if more else "")
 
 
 def _activation_claim(
@@ -251,7 +229,7 @@ def _activation_claim(
         )
         first = pooled.seeds[0]
         lines.append(
-            f"- {panel.env} ({fid}), {_n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
+            f"- {panel.env} ({fid}), {n_seeds(len(one.seeds), 'one-step ')} pooled: share of live "
             f"conv-3 filters with correlation >= {similarity.SAME_CORR}: mean "
             f"{np.nanmean(pooled.shares):.0%} [95% CI {lo:.0%}, {hi:.0%}]; correlation "
             f"median {np.median(corr):.2f} over {len(corr)} (seed, filter) pairs; "
@@ -392,53 +370,6 @@ def to_markdown(
     return "\n".join(out)
 
 
-# -- the project's own arms ------------------------------------------------------------
-
-
-def attribution_judged(results: store.Store) -> tuple[str, list[str]] | None:
-    """(verdict, lines) of the arm on ``results``' paper runs, or None without them."""
-    fig = experiments.get_figure(attribution.FIGURE)
-    fr = analysis.load_figure_runs(results, fig, attribution.PROFILE)
-    if fr.missing:
-        return None
-    lines, verdicts = [], {}
-    for name, c in (("L", attribution.LOCK), ("E", attribution.SAME), ("I", attribution.ITER)):
-        j = judge_comparison(c, fr.runs[(attribution.ENV, c.a)], fr.runs[(attribution.ENV, c.b)])
-        verdicts[name] = j.verdict
-        lines.append(f"{name}: " + describe(j)[2:])
-    lines.append(f"made on: {analysis.devices_words(list(fr.runs.values()))}")
-    verdict = attribution.attribute(verdicts["L"], verdicts["E"], verdicts["I"])
-    seeds = min(len(r.seeds) for r in fr.runs.values())
-    if seeds < MIN_SEEDS:
-        verdict = f"inconclusive (only {_n_seeds(seeds)}); the numbers lean: {verdict}"
-    elif verdict == "not attributed":
-        verdict = "not attributed (inconclusive)"
-    return verdict, lines
-
-
-def attribution_lines(results: store.Store) -> list[str]:
-    """The report's section on the arm (markdown lines)."""
-    out = [
-        "## The attribution arm on 8x8 (the project's, not a claim of the thesis)",
-        "",
-        f"> {attribution.QUESTION}",
-        "",
-        "Rule (declared before the runs, `practicecli/thesis/attribution.py`): "
-        f"{attribution.RULE}.",
-        "",
-    ]
-    j = attribution_judged(results)
-    if j is None:
-        return [
-            *out,
-            "- runs missing: make them with `practice run arm.locked --method "
-            "one-step-locked --seeds 5` (one-step and iterative at paper are fig5.10's)",
-            "",
-        ]
-    verdict, judged_lines = j
-    return [*out, *(f"- {ln}" for ln in judged_lines), f"- **Attribution: {verdict}**", ""]
-
-
 def build_report(
     results: store.Store, profile: str | None = None, reading: Reading | None = None
 ) -> str:
@@ -446,5 +377,5 @@ def build_report(
     claims = assess(results, profile, r)
     text = to_markdown(claims, r, verdicts_by_reading(results, profile, claims, r))
     # to_markdown ends on its last line's newline: one more leaves a blank line before a heading
-    arms = [*attribution_lines(results), *atari100k.question_lines(results)]
-    return text + "\n" + "\n".join(arms)
+    sections = [*arms.attribution_lines(results), *atari100k.question_lines(results)]
+    return text + "\n" + "\n".join(sections)
