@@ -259,3 +259,39 @@ def test_checkpoints_at_phase_ends(mode, expected, tmp_path):
     working = [i for i, p in enumerate(sched[:-1]) if isinstance(p, (Collect, Practice, Train))]
     assert len(sched) == 13 and len(working) == 6
     assert engine.ckpt.written == expected
+
+
+def test_a_resumed_run_shows_the_checkpoint_it_resumed_from(tmp_path, monkeypatch):
+    """From its first manifest on, a resumed session names the checkpoint it resumed
+    from (size and write time, as the previous session recorded them): `practice
+    status` showed none for up to a checkpoint interval (10 min at paper) before."""
+    from practicecli.cli.status import run_state
+
+    spec = smoke("base")
+
+    class Stop(Exception):
+        pass
+
+    class StopAt(NullReporter):
+        def __init__(self, step):
+            self.step = step
+
+        def episode_done(self, row):
+            if row["env_step"] > self.step:
+                raise Stop
+
+    s = Store(tmp_path / "s")
+    s.ensure_writable()
+    d = s.run_dir(spec, 0)
+    monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:50"))
+    with pytest.raises(Stop):
+        Engine(spec, 0, d, CPU, StopAt(50)).run()
+    monkeypatch.setattr(faults, "_FAULTS", None)
+    first = d.manifest().checkpoint_stats
+    assert first["bytes"] == d.checkpoint.stat().st_size and first["seconds"] >= 0
+    with pytest.raises(Stop):  # resumed, stopped at its next episode's end: no new checkpoint
+        Engine(spec, 0, d, CPU, StopAt(0)).run()
+    assert len(d.manifest().sessions) == 2
+    assert d.manifest().checkpoint_stats == first
+    shown = f"{first['bytes'] / 1e6:.1f} MB, {first['seconds']:.1f} s"
+    assert run_state(d)["checkpoint"] == shown

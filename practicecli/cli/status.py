@@ -43,7 +43,8 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
             where = f"phase {c.phase}"
         ckpt = m.checkpoint_stats
         if ckpt and run_dir.checkpoint.exists():
-            row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB, {ckpt['seconds']:.1f} s"
+            took = f", {ckpt['seconds']:.1f} s" if "seconds" in ckpt else ""
+            row["checkpoint"] = f"{ckpt['bytes'] / 1e6:.1f} MB{took}"
     if holder is not None:
         saved = f"saved at {where}" if m is not None else "nothing saved yet"
         state, detail = "running", f"{store.describe_holder(holder)}; {saved}"

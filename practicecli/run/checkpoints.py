@@ -231,9 +231,22 @@ class Checkpointer:
             if state is not None:
                 run.load_state(state)
                 self.last_position = run.position()
+                self.last = self._stats_of(path)
                 self.note(f"resuming {run.files.name} from {path.name} at {run.where()}")
                 return True
         return False
+
+    def _stats_of(self, path: Path) -> dict[str, float]:
+        """The size and write time of the checkpoint resumed from, so that the manifests
+        of the new session (``practice status``) show it before it writes one: the
+        previous manifest's figures where they are that file's, else its size alone."""
+        size = float(path.stat().st_size)
+        try:
+            m = self.run.files.manifest()
+        except RunFailure:  # a corrupt manifest: the file's size is all there is
+            m = None
+        before = m.checkpoint_stats if m is not None else {}
+        return dict(before) if before.get("bytes") == size else {"bytes": size}
 
     def checkpoint(self, announce: bool = False) -> None:
         """Write the checkpoint (atomic, checksummed, the previous one kept), then the
