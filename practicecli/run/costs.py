@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from practicecli.results import files, store
+from practicecli.run.measured import measured_rates, progress_rates
 from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import Collect, Practice, Train, build_schedule, size
 
@@ -83,12 +84,13 @@ def rates(results: store.Store | None = None) -> dict[str, Any]:
 
 def this_cpu_rates(results: store.Store) -> dict[str, dict[str, Any]]:
     """``store_rates`` of ``results`` for this CPU ({} for a store with no runs): what an
-    uncalibrated machine's estimates take from the runs it has already finished."""
+    uncalibrated machine's estimates take from the runs it has already finished, and,
+    for a kind no finished run gives, from its unfinished runs so far."""
     from practicecli.results.provenance import cpu_id, cpu_info, describe_cpu
 
     if not results.runs.is_dir():
         return {}
-    return store_rates(results, describe_cpu(*cpu_info()), cpu_id())
+    return store_rates(results, describe_cpu(*cpu_info()), cpu_id(), unfinished=True)
 
 
 def cache_path() -> Path:
@@ -314,9 +316,14 @@ def rates_words(results: store.Store | None = None) -> str:
         return f"at this machine's own rates ({machine_key()}{when})"
     runs = this_cpu_rates(results) if results is not None else {}
     if runs:
-        envs = sorted({env for by_env in runs.values() for env in by_env})
+        so_far: dict[str, bool] = {}  # env: whether a rate of it is an unfinished run's
+        for by_env in runs.values():
+            for env, e in by_env.items():
+                so_far[env] = so_far.get(env, False) or "unfinished" in e["source"]
+        envs = [f"{env} so far" if so_far[env] else env for env in sorted(so_far)]
         return (
-            f"at the rates of this CPU's finished runs in {results.root} "  # type: ignore[union-attr]
+            f"at the rates of this CPU's {'runs' if any(so_far.values()) else 'finished runs'} "
+            f"in {results.root} "  # type: ignore[union-attr]
             f"({', '.join(envs)}; elsewhere those measured on {rates_machine()}, "
             "not this machine)"
         )
@@ -350,7 +357,7 @@ def save_rate(path: Path, kind: str, env: str, seconds: float, machine: dict[str
 
 
 def store_rates(
-    results: store.Store, machine: str, cpu_id: str | None = None
+    results: store.Store, machine: str, cpu_id: str | None = None, unfinished: bool = False
 ) -> dict[str, dict[str, Any]]:
     """Rates from the finished runs of a store that ran whole on this CPU (``machine``
     as ``provenance.describe_cpu`` words it), as cache entries: per kind and env, the
@@ -361,22 +368,28 @@ def store_rates(
     of very different speeds (an EPYC of family 23 against one of 25), so where runs
     whose every session recorded this family and model give a rate, only they count;
     runs of another family and model never do; runs that predate the record count where
-    no exact run gives that rate."""
+    no exact run gives that rate. ``unfinished``: where no finished run gives a rate,
+    the unfinished runs of this family and model give it from what they have saved so
+    far (``measured.progress_rates``)."""
     import statistics
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     exact: dict[tuple[str, str], list[float]] = {}
     named: dict[tuple[str, str], list[float]] = {}
+    going: dict[tuple[str, str], list[float]] = {}
     for m in results.manifests():
-        if m.status != "done":
+        if m.status == "done":
+            r = m.rates or measured_rates(m)  # runs banked before rates were recorded
+        elif unfinished and cpu_id is not None:
+            r = progress_rates(m)
+        else:
             continue
-        r = m.rates or measured_rates(m)  # runs banked before rates were recorded
         if not r or r.get("cpus") != [machine]:
             continue
         ids = {s.get("cpu_id") for s in m.sessions}
         if cpu_id is not None and ids == {cpu_id}:
-            seen = exact
-        elif ids <= {None}:  # no session says: the name is all there is
+            seen = exact if m.status == "done" else going
+        elif ids <= {None} and m.status == "done":  # no session says: the name is all
             seen = named
         else:  # another family and model, or a run across two
             continue
@@ -386,41 +399,24 @@ def store_rates(
             if kind in r:
                 seen.setdefault((kind, m.env), []).append(r[kind] * alone)
     out: dict[str, dict[str, Any]] = {}
-    for key in sorted(exact.keys() | named.keys()):
+    for key in sorted(exact.keys() | named.keys() | going.keys()):
         kind, env = key
-        values, which = (exact[key], f", {cpu_id}") if key in exact else (named[key], "")
+        values, which, what = next(
+            (got[key], w, word)
+            for got, w, word in (
+                (exact, f", {cpu_id}", "finished run"),
+                (named, "", "finished run"),
+                (going, f", {cpu_id}", "unfinished run"),
+            )
+            if key in got
+        )
+        n = len(values)
         out.setdefault(kind, {})[env] = {
             "value": round(statistics.median(values), 6),
             "machine": machine + which,
             "date": time.strftime("%Y-%m-%d"),
-            "source": f"median of {len(values)} finished run{'s' if len(values) > 1 else ''} "
-            f"{'of this family and model ' if which else ''}in {results.root}",
+            "source": f"median of {n} {what}{'s' if n > 1 else ''} "
+            f"{'of this family and model ' if which else ''}in {results.root}"
+            f"{' (so far)' if what == 'unfinished run' else ''}",
         }
-    return out
-
-
-def measured_rates(m: store.Manifest) -> dict[str, Any]:
-    """What a run's own clock says it cost per unit, by phase kind: seconds per RL env
-    step (Atari: steps before learning starts count 1/20, as in the estimate), per
-    practice gradient step and per collected transition; with the torch threads and
-    the CPU it ran on. {} where a run has no phase times."""
-    wall, spec = m.counters.phase_wall_s, m.spec
-    if not wall or spec is None:
-        return {}
-    phases = build_schedule(spec)
-    practice_steps = sum(p.grad_steps for p in phases if isinstance(p, Practice))
-    collect_steps = sum(p.transitions for p in phases if isinstance(p, Collect))
-    out: dict[str, Any] = {}
-    steps = m.counters.env_step
-    if wall.get("train") and steps:
-        atari = spec.schedule.budget_unit != "episodes"
-        starts = min(spec.dqn.learning_starts, steps) if atari else 0
-        out["seconds_per_env_step"] = round(wall["train"] / (steps - starts + starts / 20), 6)
-    if wall.get("practice") and practice_steps:
-        out["seconds_per_practice_step"] = round(wall["practice"] / practice_steps, 6)
-    if wall.get("collect") and collect_steps:
-        out["seconds_per_collect_step"] = round(wall["collect"] / collect_steps, 7)
-    if out:
-        out["torch_threads"] = m.threads
-        out["cpus"] = m.cpus()
     return out

@@ -36,9 +36,9 @@ from practicecli.errors import Diverged, RunFailure
 from practicecli.results import integrity, provenance, store
 from practicecli.results.rows import Counters
 from practicecli.run import checkpoints, faults
-from practicecli.run.costs import measured_rates
 from practicecli.run.devices import torch_threads
 from practicecli.run.evaluation import Evaluator
+from practicecli.run.measured import measured_rates
 from practicecli.run.progress import NullReporter, Reporter
 from practicecli.run.records import RunRecords
 from practicecli.specs.config import RunSpec
