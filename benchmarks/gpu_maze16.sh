@@ -4,8 +4,11 @@
 # 2.8 GB (it cannot come back from the device), so the device makes whole runs only:
 # iterative first, then one-step, then base (the order), each method's seeds from
 # the top (4, 3, 2, 1, 0) while the CPU lane goes up from seed 0; seeds already banked in
-# evidence/paper are skipped. At DEADLINE_S seconds the run in flight is stopped by SIGINT
-# (it is lost with the machine) and the finished runs come back as one file.
+# evidence/paper are skipped. At DEADLINE_S seconds the runs in flight are stopped by
+# SIGINT (each checkpoints into the store) and the finished runs come back as one file.
+# The store is results-gpu/ in the device's copy of the checkout (ignored by git, so a
+# warm machine keeps it between calls): the same command again, while the machine is still
+# held, resumes the runs the deadline stopped; they are lost once it is given back.
 #
 #   here, once:   bash benchmarks/gpu_wheels.sh          (gymnasium and ale-py, into .whl/)
 #   device call:  command "PRACTICE_GIT_COMMIT=<HEAD's sha> bash benchmarks/gpu_maze16.sh",
@@ -18,6 +21,7 @@
 #   them; an unfinished lane run of a seed banked this way is then deleted from the store)
 #
 # Settings (environment): DEADLINE_S (540: inside the call's 600 s with the export),
+# STORE (results-gpu),
 # WORKERS (2 runs at once on the one GPU: each run's kernels are small, so two overlap),
 # DEVICE (cuda), PROFILE (paper), METHODS ("iterative one-step base"), SEEDS (4,3,2,1,0),
 # PYTHON (python3), WHEELS (.whl). `DEVICE=cpu PROFILE=smoke WHEELS=none PYTHON=python`
@@ -43,9 +47,10 @@ practice() { "$py" -m practicecli "$@"; }
   echo "code ${PRACTICE_GIT_COMMIT:-$(git rev-parse HEAD 2> /dev/null)}, device $device," \
     "profile $profile"
 } | tee "$out/gpu.txt"
-store=$(mktemp -d)
+store=${STORE:-results-gpu}
+# the banked runs (skipped; an earlier call's are there already, with identical rows)
 practice import evidence/paper --results-dir "$store" > /dev/null || exit 1
-before=$(ls "$store/runs")
+before=$(ls evidence/paper/runs)  # every run not banked comes back, an earlier call's too
 for method in ${METHODS:-iterative one-step base}; do
   left=$((deadline - SECONDS))
   [ "$left" -gt 30 ] || break
