@@ -30,6 +30,21 @@ def rows_of(store, method):
     return store.run_dir(spec, 0).episodes()
 
 
+class Stop(Exception):
+    """Raised from a reporter: the run stops there as a crash would (no checkpoint)."""
+
+
+class StopWhen(NullReporter):
+    """Stops the run at the first finished episode whose row ``when`` accepts."""
+
+    def __init__(self, when):
+        self.when = when
+
+    def episode_done(self, row):
+        if self.when(row):
+            raise Stop
+
+
 def test_rows_follow_the_results_contract(smoke_store):
     df = pd.read_parquet(smoke_store.runs)
     for col in (
@@ -141,22 +156,11 @@ def test_resume_from_checkpoint_matches_an_uninterrupted_run(tmp_path, monkeypat
     spec = smoke("iterative")
     expected = rows_of(smoke_store, "iterative")  # the same run, uninterrupted
 
-    class Stop(Exception):
-        pass
-
-    class StopAfter(NullReporter):
-        def __init__(self, n):
-            self.n = n
-
-        def episode_done(self, row):
-            if row["episode"] == self.n:
-                raise Stop
-
     s = Store(tmp_path / "s")
     s.ensure_writable()
     monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:50"))
     with pytest.raises(Stop):
-        Engine(spec, 0, s.run_dir(spec, 0), CPU, StopAfter(3)).run()
+        Engine(spec, 0, s.run_dir(spec, 0), CPU, StopWhen(lambda r: r["episode"] == 3)).run()
     monkeypatch.setattr(faults, "_FAULTS", None)
     partial = s.run_dir(spec, 0).episodes()
     assert len(partial) == (expected["env_step"] <= 50).sum() >= 1  # the checkpoint's rows
@@ -174,9 +178,6 @@ def test_a_phase_resumed_keeps_the_seconds_of_every_session(tmp_path, monkeypatc
     offset = {"s": 0.0}
     real = time.monotonic
     monkeypatch.setattr(time, "monotonic", lambda: real() + offset["s"])
-
-    class Stop(Exception):
-        pass
 
     class JumpThenStop(NullReporter):
         def episode_done(self, row):
@@ -269,28 +270,17 @@ def test_a_resumed_run_shows_the_checkpoint_it_resumed_from(tmp_path, monkeypatc
 
     spec = smoke("base")
 
-    class Stop(Exception):
-        pass
-
-    class StopAt(NullReporter):
-        def __init__(self, step):
-            self.step = step
-
-        def episode_done(self, row):
-            if row["env_step"] > self.step:
-                raise Stop
-
     s = Store(tmp_path / "s")
     s.ensure_writable()
     d = s.run_dir(spec, 0)
     monkeypatch.setattr(faults, "_FAULTS", faults._parse("CHECKPOINT@train:50"))
     with pytest.raises(Stop):
-        Engine(spec, 0, d, CPU, StopAt(50)).run()
+        Engine(spec, 0, d, CPU, StopWhen(lambda r: r["env_step"] > 50)).run()
     monkeypatch.setattr(faults, "_FAULTS", None)
     first = d.manifest().checkpoint_stats
     assert first["bytes"] == d.checkpoint.stat().st_size and first["seconds"] >= 0
     with pytest.raises(Stop):  # resumed, stopped at its next episode's end: no new checkpoint
-        Engine(spec, 0, d, CPU, StopAt(0)).run()
+        Engine(spec, 0, d, CPU, StopWhen(lambda r: True)).run()
     assert len(d.manifest().sessions) == 2
     assert d.manifest().checkpoint_stats == first
     shown = f"{first['bytes'] / 1e6:.1f} MB, {first['seconds']:.1f} s"
