@@ -40,7 +40,8 @@ PAGE = ROOT / "docs" / "results.md"
 README = ROOT / "README.md"
 OUT = ROOT / "docs" / "evidence" / "paper"
 FIGURES = ("fig5.5", "fig5.10", "fig6.1", "table5.1")
-COMPARED = {"maze8": "paper", "maze16": "quick"}  # the profile each panel is run at
+# the profile each panel is compared at (maze16: paper once issue 38's runs are all banked)
+COMPARED = {"maze8": "paper", "maze16": "quick"}
 
 # CPUs of runs made (or begun) before manifests recorded sessions, from the session notes.
 NOTED_CPUS = {
@@ -101,6 +102,8 @@ def runs_table(results: store.Store) -> str:
 WANTED = [("maze8", m, "paper") for m in ("base", "one-step", "iterative")] + [
     ("maze16", m, "quick") for m in ("base", "one-step", "iterative")
 ]
+# What issue 38 banks: fig5.10's 16x16 panel at the thesis's budget, seeds 0-4 each.
+MAZE16_PAPER = [("maze16", m, "paper") for m in ("iterative", "one-step", "base")]
 JUDGED = (1, 4, 7)  # the maze claims these runs judge
 LITERAL = "literal"  # fig5.5 is run under it too, beside the default reading
 BO = ("base", "one-step")
@@ -193,6 +196,15 @@ def literal_block(
     return "\n".join(parts)
 
 
+def maze16_profile(results: store.Store) -> str:
+    """The profile fig5.10's 16x16 panel is shown and compared at: paper once issue 38's
+    15 runs are banked, quick until then."""
+    done = {(m.env, m.method, m.profile, m.seed) for m in results.manifests()
+            if m.status == "done" and m.reading == DEFAULT_READING}  # fmt: skip
+    complete = all((*k, seed) in done for k in MAZE16_PAPER for seed in range(5))
+    return "paper" if complete else "quick"
+
+
 def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str, str, str]]) -> str:
     """The README's maze results at the thesis's budgets: the verdicts of the maze
     claims, fig5.5 with its command, links to the rest (docs/results.md)."""
@@ -203,20 +215,38 @@ def readme_block(where: Path, results: store.Store, claim1: list[tuple[str, str,
                       if count[(e, m, p)] < 5)  # fmt: skip
     want = 5 * len(WANTED)
     state = f"complete, all {n}" if n >= want else f"in progress, {n} of {want}"
-    rows = []
+    n16 = sum(min(5, sum((m.env, m.method, m.profile) == k for m in done)) for k in MAZE16_PAPER)
+    panel = maze16_profile(results)
+    rows, final = [], ""
     for c in report.assess(results):
         if c.claim.number in JUDGED:
             rows.append(
                 [c.claim.number, c.claim.figure.replace("+", ", "), c.claim.words, str(c.verdict)]
             )
+        if c.claim.final_seeds and "; final: " in c.outcome.context:
+            final = (
+                f"Claim {c.claim.number}'s verdict rests on the {c.claim.final_seeds} seeds "
+                "declared for it before their runs: it is final under its unchanged rule. "
+            )
     parts = [
-        f"**Maze, at the thesis's budgets** ({state} runs banked in `{where}`, default "
-        "reading; fig5.10's 16x16 panel at the quick profile). "
+        f"**Maze, at the thesis's budgets** ({state} runs of issue 17 banked in `{where}`, "
+        f"default reading; fig5.10's 16x16 panel at the {panel} profile). "
         f"`practice report --results-dir {where}` judges:",
         "",
         markdown.table(["claim", "figure", "the thesis says", "verdict"], rows),
         "",
     ]
+    if n16 < 5 * len(MAZE16_PAPER):
+        final += (
+            f"fig5.10's 16x16 panel at the thesis's budget (issue 38): {n16} of "
+            f"{5 * len(MAZE16_PAPER)} runs banked so far (iterative, one-step and base, seeds "
+            "0-4; each is longer than a working session on a 2-core CPU, as `practice run "
+            "fig5.10 --env maze16 --profile paper --seeds 5 --dry-run` estimates, so they are "
+            "made across sessions, or on a borrowed GPU by `benchmarks/gpu_maze16.sh`); until "
+            "all are banked, claim 4's 16x16 half is judged at quick, as its verdict says."
+        )
+    if final:
+        parts += [final, ""]
     if (OUT / "fig5.5.png").exists():
         parts += [f"`practice plot fig5.5 --results-dir {where}` (maze8, base against one-step; "
                   "the dashed line is the optimal policy under the same ε):", "",
@@ -248,7 +278,8 @@ def main() -> None:
                  "--results-dir", str(where), "--figures-dir", str(OUT))  # fmt: skip
     print(r.stdout.strip() or r.stderr.strip())
     tables = []
-    for env, profile in COMPARED.items():
+    results = store.Store(ROOT / where)
+    for env, profile in (COMPARED | {"maze16": maze16_profile(results)}).items():
         missing = ""
         for methods in (["base", "one-step", "iterative"], ["base", "one-step"], ["base"]):
             r = practice("compare", *methods, "--env", env, "--profile", profile,
@@ -258,7 +289,6 @@ def main() -> None:
             missing = missing or r.stderr.strip().removeprefix("error: ")
         table = r.stdout.strip() if r.returncode == 0 else ""
         tables.append(table + (f"\n\n*{env}: {missing}*" if missing else ""))
-    results = store.Store(ROOT / where)
     claim1 = claim1_by_reading(results)  # the report's claim 1 under both readings, once
     block = readme_block(where, results, claim1)
     README.write_text(markdown.splice(README.read_text(), "paper gallery", block))
