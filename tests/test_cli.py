@@ -311,6 +311,36 @@ def test_dry_run_estimates_what_is_left_of_a_run_that_resumes(tmp_path, round_ra
     assert "2 runs, estimated 3.5 h one after another" in " ".join(r.output.split())
 
 
+def test_status_estimates_what_is_left_of_each_unfinished_run(tmp_path, round_rates):
+    """`practice status` says how long each unfinished run has left from where it was
+    saved, at the rates `practice run` would use: one-step maze8 paper, interrupted 225
+    episodes into its 300 of 20 steps at 1 s a step: 75 x 20 x 1 = 1,500 s; a done run
+    and a failed one have nothing left to estimate."""
+    from practicecli.results import store
+    from practicecli.results.rows import Counters
+    from practicecli.specs.profiles import resolve
+
+    spec = resolve("maze8", "one-step", "paper")
+    results = store.Store(tmp_path / "R")
+    for seed, status, counters in ((1, "interrupted", {"phase": 3, "phase_progress": 225}),
+                                   (2, "failed", {"phase": 3, "phase_progress": 10}),
+                                   (3, "done", {"phase": 4, "phase_progress": 0})):  # fmt: skip
+        run = results.run_dir(spec, seed)
+        run.path.mkdir(parents=True)
+        m = store.Manifest(run_id=run.name, env="maze8", method="one-step", seed=seed,
+                           config_hash=spec.config_hash, status=status, spec=spec,
+                           counters=Counters(**counters))  # fmt: skip
+        run.manifest_path.write_text(json.dumps(m.to_json()))
+    r = invoke("status", "--format", "json", "--results-dir", tmp_path / "R")
+    assert r.exit_code == 0, r.output
+    left = {row["seed"]: row.get("left_s") for row in json.loads(r.output)}
+    assert left == {1: 1500, 2: None, 3: None}
+    table = invoke("status", "--results-dir", tmp_path / "R").output
+    line = next(ln for ln in table.splitlines() if results.run_dir(spec, 1).name in ln)
+    assert "│ 25 min " in line
+    assert "left (est.)" in " ".join(table.split())
+
+
 def test_tables_off_a_terminal_print_at_their_natural_width():
     """`practice compare ... | cat`: no header squeezed into "episo…" (issue 40, item 6)."""
     import subprocess

@@ -15,16 +15,21 @@ from practicecli.cli.common import (
     app,
     check_format,
     emit_table,
+    fmt_duration,
     handle,
     out,
 )
 from practicecli.errors import RunFailure
 from practicecli.results import store
+from practicecli.run import costs
 from practicecli.specs.methods import build_schedule, describe_position
 
 
-def run_state(run_dir: store.RunDir) -> dict[str, Any]:
-    """One run directory as a row of ``practice status``."""
+def run_state(run_dir: store.RunDir, table: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One run directory as a row of ``practice status``; with rates (``table``, as
+    ``costs.rates`` gives them), an unfinished run's row has ``left_s``: what is left of
+    it from its saved position, estimated as `practice run` would (None where a rate is
+    missing)."""
     row: dict[str, Any] = {"run": run_dir.name, "episodes": None, "updated": None}
     holder = run_dir.lock().holder()
     try:
@@ -38,7 +43,11 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
         row |= {"env": m.env, "method": m.method, "seed": m.seed}
         row |= {"profile": m.profile, "reading": m.reading}
         try:
-            where = describe_position(build_schedule(m.run_spec()), c.phase, c.phase_progress)
+            spec = m.run_spec()
+            where = describe_position(build_schedule(spec), c.phase, c.phase_progress)
+            if table is not None and m.status != "failed" and not m.is_done:
+                left = costs.estimate_seconds(spec, c.phase, c.phase_progress, table)
+                row["left_s"] = None if left is None else round(left)
         except (RunFailure, KeyError, TypeError, ValueError):
             where = f"phase {c.phase}"
         ckpt = m.checkpoint_stats
@@ -63,8 +72,12 @@ def run_state(run_dir: store.RunDir) -> dict[str, Any]:
 
 
 def run_states(results: store.Store) -> list[dict[str, Any]]:
-    """Every run directory of the store, by name, as ``run_state`` rows."""
-    return [run_state(d) for d in results.run_dirs()]
+    """Every run directory of the store, by name, as ``run_state`` rows, what is left of
+    each unfinished run estimated at the rates `practice run` would use (this machine's,
+    or its CPU's runs in the store: an unfinished run's own clock counts)."""
+    dirs = results.run_dirs()
+    table = costs.rates(results) if dirs else None
+    return [run_state(d, table) for d in dirs]
 
 
 def _minute(stamp: str | None) -> str:
@@ -83,8 +96,8 @@ def status(results_dir: ResultsDir = Path("results"), fmt: FormatOpt = "table") 
     if not states and fmt != "json":
         out.print(f"no runs in {results_dir} (`practice run TARGET` makes them)")
         return
-    headers = ["run", "profile, reading", "state", "episodes", "checkpoint", "updated (UTC)",
-               "detail"]  # fmt: skip
+    headers = ["run", "profile, reading", "state", "episodes", "checkpoint", "left (est.)",
+               "updated (UTC)", "detail"]  # fmt: skip
     body = [
         [
             r["run"],
@@ -92,6 +105,7 @@ def status(results_dir: ResultsDir = Path("results"), fmt: FormatOpt = "table") 
             r["state"],
             "-" if r["episodes"] is None else str(r["episodes"]),
             r.get("checkpoint", "-"),
+            fmt_duration(r["left_s"]) if r.get("left_s") is not None else "-",
             _minute(r["updated"]),
             r["detail"],
         ]
