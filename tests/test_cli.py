@@ -341,6 +341,39 @@ def test_status_estimates_what_is_left_of_each_unfinished_run(tmp_path, round_ra
     assert "left (est.)" in " ".join(table.split())
 
 
+def test_status_shows_a_corrupt_manifest_as_a_row_and_estimates_the_rest(tmp_path, monkeypatch):
+    """A corrupt manifest is one row ("corrupt"), not a failed `practice status`: the
+    estimates of the other runs then do without the store's rates."""
+    from practicecli.results import store
+    from practicecli.results.rows import Counters
+    from practicecli.run import costs
+    from practicecli.specs.profiles import resolve
+
+    monkeypatch.delenv(costs.RATES_ENV, raising=False)
+    monkeypatch.setenv(costs.CACHE_ENV, str(tmp_path / "cache.json"))
+    spec = resolve("maze8", "one-step", "paper")
+    results = store.Store(tmp_path / "R")
+    run = results.run_dir(spec, 1)
+    run.path.mkdir(parents=True)
+    m = store.Manifest(run_id=run.name, env="maze8", method="one-step", seed=1,
+                       config_hash=spec.config_hash, status="interrupted", spec=spec,
+                       counters=Counters(phase=3, phase_progress=225))  # fmt: skip
+    run.manifest_path.write_text(json.dumps(m.to_json()))
+    bad = results.runs / "zz-corrupt"
+    bad.mkdir()
+    (bad / "_manifest.json").write_text("{not json")
+    r = invoke("status", "--format", "json", "--results-dir", tmp_path / "R")
+    assert r.exit_code == 0, r.output
+    rows = {row["run"]: row for row in json.loads(r.output)}
+    assert rows["zz-corrupt"]["state"] == "corrupt"
+    assert "corrupt manifest (not valid JSON)" in rows["zz-corrupt"]["detail"]
+    # the packaged rates: 75 of 300 episodes left at their maze8 step and episode figures
+    table = costs.rates()
+    step = table["seconds_per_env_step"]["maze8"]["value"]
+    episode = costs.steps_per_episode("maze8", 500, table, spec.reading)
+    assert rows[run.name]["left_s"] == round(75 * episode * step)
+
+
 def test_tables_off_a_terminal_print_at_their_natural_width():
     """`practice compare ... | cat`: no header squeezed into "episo…" (issue 40, item 6)."""
     import subprocess
