@@ -76,12 +76,7 @@ def run_states(results: store.Store) -> list[dict[str, Any]]:
     each unfinished run estimated at the rates `practice run` would use (this machine's,
     or its CPU's runs in the store: an unfinished run's own clock counts)."""
     dirs = results.run_dirs()
-    table = None
-    if dirs:
-        try:
-            table = costs.rates(results)
-        except RunFailure:  # a corrupt manifest (its own row says so): without the runs' rates
-            table = costs.rates()
+    table = costs.rates(results) if dirs else None  # a corrupt manifest: without the runs'
     return [run_state(d, table) for d in dirs]
 
 

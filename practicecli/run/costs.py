@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from practicecli.errors import RunFailure
 from practicecli.results import files, store
 from practicecli.run.measured import measured_rates, progress_rates
 from practicecli.specs.config import RunSpec
@@ -90,7 +91,10 @@ def this_cpu_rates(results: store.Store) -> dict[str, dict[str, Any]]:
 
     if not results.runs.is_dir():
         return {}
-    return store_rates(results, describe_cpu(*cpu_info()), cpu_id(), unfinished=True)
+    try:
+        return store_rates(results, describe_cpu(*cpu_info()), cpu_id(), unfinished=True)
+    except RunFailure:  # a corrupt manifest: the runs' rates are a layer the estimates can lack
+        return {}
 
 
 def cache_path() -> Path:
