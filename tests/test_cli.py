@@ -342,8 +342,9 @@ def test_status_estimates_what_is_left_of_each_unfinished_run(tmp_path, round_ra
 
 
 def test_status_shows_a_corrupt_manifest_as_a_row_and_estimates_the_rest(tmp_path, monkeypatch):
-    """A corrupt manifest is one row ("corrupt"), not a failed `practice status`: the
-    estimates of the other runs then do without the store's rates."""
+    """A corrupt manifest is one row ("corrupt"), not a failed `practice status`; it gives
+    no rate, and the other runs are estimated as before (here, from the packaged rates:
+    the only other run has no phase seconds)."""
     from practicecli.results import store
     from practicecli.results.rows import Counters
     from practicecli.run import costs

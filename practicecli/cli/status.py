@@ -76,7 +76,7 @@ def run_states(results: store.Store) -> list[dict[str, Any]]:
     each unfinished run estimated at the rates `practice run` would use (this machine's,
     or its CPU's runs in the store: an unfinished run's own clock counts)."""
     dirs = results.run_dirs()
-    table = costs.rates(results) if dirs else None  # a corrupt manifest: without the runs'
+    table = costs.rates(results) if dirs else None  # a corrupt manifest gives no rate
     return [run_state(d, table) for d in dirs]
 
 

@@ -17,9 +17,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from practicecli.errors import RunFailure
 from practicecli.results import files, store
-from practicecli.run.measured import measured_rates, progress_rates
+from practicecli.run.measured import measured_rates, progress_rates, readable_manifests
 from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import Collect, Practice, Train, build_schedule, size
 
@@ -91,10 +90,7 @@ def this_cpu_rates(results: store.Store) -> dict[str, dict[str, Any]]:
 
     if not results.runs.is_dir():
         return {}
-    try:
-        return store_rates(results, describe_cpu(*cpu_info()), cpu_id(), unfinished=True)
-    except RunFailure:  # a corrupt manifest: the runs' rates are a layer the estimates can lack
-        return {}
+    return store_rates(results, describe_cpu(*cpu_info()), cpu_id(), unfinished=True)
 
 
 def cache_path() -> Path:
@@ -319,6 +315,8 @@ def rates_words(results: store.Store | None = None) -> str:
         when = f", calibrated {dates[-1]}" if dates else ""
         return f"at this machine's own rates ({machine_key()}{when})"
     runs = this_cpu_rates(results) if results is not None else {}
+    bad = readable_manifests(results)[1] if results is not None and results.runs.is_dir() else []
+    left_out = f"; left out: the corrupt manifest of {', '.join(bad)}" if bad else ""
     if runs:
         so_far: dict[str, bool] = {}  # env: whether a rate of it is an unfinished run's
         for by_env in runs.values():
@@ -329,11 +327,11 @@ def rates_words(results: store.Store | None = None) -> str:
             f"at the rates of this CPU's {'runs' if any(so_far.values()) else 'finished runs'} "
             f"in {results.root} "  # type: ignore[union-attr]
             f"({', '.join(envs)}; elsewhere those measured on {rates_machine()}, "
-            "not this machine)"
+            f"not this machine{left_out})"
         )
     return (
         f"at the rates measured on {rates_machine()}, not this machine "
-        "(`practice bench calibrate` measures this one in about a minute)"
+        f"(`practice bench calibrate` measures this one in about a minute{left_out})"
     )
 
 
@@ -381,7 +379,7 @@ def store_rates(
     exact: dict[tuple[str, str], list[float]] = {}
     named: dict[tuple[str, str], list[float]] = {}
     going: dict[tuple[str, str], list[float]] = {}
-    for m in results.manifests():
+    for m in readable_manifests(results)[0]:  # a corrupt manifest gives no rate
         if m.status == "done":
             r = m.rates or measured_rates(m)  # runs banked before rates were recorded
         elif unfinished and cpu_id is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from practicecli.errors import RunFailure
 from practicecli.results import store
 from practicecli.specs.config import RunSpec
 from practicecli.specs.methods import Collect, Practice, build_schedule
@@ -13,6 +14,22 @@ from practicecli.specs.methods import Collect, Practice, build_schedule
 # An unfinished run's rate of a kind counts once it has this many seconds of that kind:
 # a phase's first seconds (a resume's loading, learning not yet started) are no rate.
 MIN_PROGRESS_S = 300.0
+
+
+def readable_manifests(results: store.Store) -> tuple[list[store.Manifest], list[str]]:
+    """The manifests of ``results`` that read, and the run directories whose manifest is
+    corrupt: one bad run leaves the others' rates standing (the plan line names it)."""
+    good: list[store.Manifest] = []
+    bad: list[str] = []
+    for d in results.run_dirs():
+        try:
+            m = d.manifest()
+        except RunFailure:
+            bad.append(d.name)
+            continue
+        if m is not None:
+            good.append(m)
+    return good, bad
 
 
 def _per_env_step(spec: RunSpec, train_s: float, steps: int) -> float:
