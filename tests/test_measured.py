@@ -84,17 +84,28 @@ def test_unfinished_runs_of_this_family_and_model_fill_in_only_what_no_finished_
     )
 
 
+def _corrupt(results):
+    bad = results.runs / "zz-corrupt"
+    bad.mkdir(parents=True)
+    (bad / "_manifest.json").write_text("{not json")
+
+
 def test_the_plan_says_which_rates_are_an_unfinished_runs(tmp_path, monkeypatch):
     """Through ``this_cpu_rates`` (what `practice run` estimates with): this machine's
-    unfinished maze16 run gives maze16's practice rate, and the plan line says so."""
-    ident = cpu_id()
-    if ident is None:  # no family and model on this CPU: no unfinished run can count
-        assert costs.this_cpu_rates(store.Store(tmp_path / "none")) == {}
-        return
+    unfinished maze16 run gives maze16's practice rate, and the plan line says so. A run
+    whose manifest does not read gives no rate and the others still do (before, it
+    dropped every rate of the store without a word); the plan line names it."""
     monkeypatch.setenv(costs.CACHE_ENV, str(tmp_path / "cache.json"))  # uncalibrated
     monkeypatch.delenv(costs.RATES_ENV, raising=False)
     results = store.Store(tmp_path / "r")
     results.ensure_writable()
+    ident = cpu_id()
+    if ident is None:  # no family and model on this CPU: no unfinished run can count
+        assert costs.this_cpu_rates(store.Store(tmp_path / "none")) == {}
+        _corrupt(results)
+        assert costs.this_cpu_rates(results) == {}
+        assert costs.rates_words(results).endswith("left out: the corrupt manifest of zz-corrupt)")
+        return
     m = _unfinished(tmp_path, practice_updates=2000, phase_wall_s={"practice": 1800.0})
     m.sessions = [{"cpu": describe_cpu(*cpu_info()), "cpu_id": ident}]
     _bank(results, [m])
@@ -104,29 +115,7 @@ def test_the_plan_says_which_rates_are_an_unfinished_runs(tmp_path, monkeypatch)
     assert costs.rates_words(results).startswith(
         f"at the rates of this CPU's runs in {results.root} (maze16 so far; elsewhere"
     )
-
-
-def test_a_corrupt_manifest_leaves_the_other_runs_rates_and_the_plan_names_it(
-    tmp_path, monkeypatch
-):
-    """One run whose manifest does not read gives no rate; the others still do (before,
-    it dropped every rate of the store without a word)."""
-    ident = cpu_id()
-    results = store.Store(tmp_path / "r")
-    results.ensure_writable()
-    bad = results.runs / "zz-corrupt"
-    bad.mkdir(parents=True)
-    (bad / "_manifest.json").write_text("{not json")
-    monkeypatch.setenv(costs.CACHE_ENV, str(tmp_path / "cache.json"))
-    monkeypatch.delenv(costs.RATES_ENV, raising=False)
-    if ident is None:  # no family and model here: no unfinished run counts, the plan says so
-        assert costs.this_cpu_rates(results) == {}
-        assert costs.rates_words(results).endswith("left out: the corrupt manifest of zz-corrupt)")
-        return
-    m = _unfinished(tmp_path, practice_updates=2000, phase_wall_s={"practice": 1800.0})
-    m.sessions = [{"cpu": describe_cpu(*cpu_info()), "cpu_id": ident}]
-    _bank(results, [m])
-    eff = costs.worker_efficiency() if len(os.sched_getaffinity(0)) > 1 else 1.0
+    _corrupt(results)
     got = costs.this_cpu_rates(results)
     assert got["seconds_per_practice_step"]["maze16"]["value"] == round(0.9 * eff, 6)
     words = costs.rates_words(results)
