@@ -123,8 +123,8 @@ def parts(env_id: str, steps: int) -> dict[str, Any]:
                 lambda w=w, b=b, hi=hi: torch.addmm(b[:, None], w, hi.t()), 3
             )
             prods["input grad g W[a]"] += _median_ms(lambda g=g, w=w: g @ w, 3)
-            prods["weight grad g^T h"] += _median_ms(
-                lambda g=g, hi=hi, out=out: torch.mm(g.t(), hi, out=out), 3
+            prods["weight grad g^T h"] += _median_ms(  # as the engine: a zeroed block + addmm_
+                lambda g=g, hi=hi, out=out: out.zero_().addmm_(g.t(), hi), 3
             )
             other_ms += _median_ms(lambda w=w, b=b, hi=hi: torch.addmm(b, hi, w.t()), 3)
             mine = torch.addmm(b[:, None], w, hi.t()).t()

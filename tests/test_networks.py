@@ -84,6 +84,28 @@ def test_taken_slice_accumulates_like_autograd_and_overwrites_after_set_to_none(
     assert torch.count_nonzero(w2[2]) > 0
 
 
+def test_a_fresh_weight_gradient_is_the_plain_product_bit_for_bit():
+    """The kept buffer is zeroed and ``addmm_``-ed (faster than ``mm(out=)`` under MKL):
+    each present action's block is still exactly g[idx]^T h[idx], bit for bit, with
+    ReLU zeros in h and signed gradients (so no -0.0 / +0.0 either)."""
+    from practicecli.agent.networks import PracticeHead
+
+    torch.manual_seed(3)
+    head = PracticeHead(4, (3, 36, 36))
+    for _ in range(2):  # the second pass writes into the kept buffer
+        h = torch.relu(torch.randn(11, 512)).requires_grad_()
+        a = torch.tensor([0, 1, 1, 3, 0, 3, 3, 1, 0, 3, 3])  # action 2 absent
+        grad_out = torch.randn(11, 3, 36, 36)
+        head.zero_grad(set_to_none=True)
+        head.taken(h, a).backward(grad_out)
+        g = grad_out.reshape(11, -1)
+        for action in (0, 1, 3):
+            idx = (a == action).nonzero(as_tuple=True)[0]
+            want = torch.mm(g[idx].t(), h.detach()[idx])
+            assert torch.equal(head.weight.grad[action].view(torch.int32), want.view(torch.int32))
+        assert torch.count_nonzero(head.weight.grad[2]) == 0
+
+
 def test_fast_practice_update_follows_the_plain_one():
     """Taken-action slice + fused Adam (the engine's path) against the plain PyTorch
     practice update (full head, default Adam): same losses and weights to 1e-5."""

@@ -86,6 +86,10 @@ class _TakenActionLinear(torch.autograd.Function):
     faults and the zeroing cost as much as the Adam step. Semantics are autograd's:
     an existing ``.grad`` is accumulated into; after ``zero_grad(set_to_none=True)``
     the kept buffer is overwritten (so do not hold on to a ``.grad`` without a clone).
+    A third: a fresh weight gradient is a zeroed block plus ``addmm_``, not ``mm(out=)``:
+    on the Zen 5 of 2026-12-25 (one thread, MKL) the four maze16 blocks took 127 ms
+    instead of 163, with every bit the same (the product sums the group's few rows in
+    order from zero, then adds the block: 0 + x is x; ``benchmarks/rows_unchanged.py``).
     """
 
     @staticmethod
@@ -128,10 +132,9 @@ class _TakenActionLinear(torch.autograd.Function):
             gw = g.t().to(weight.dtype)
             if "weight" in grads:
                 buf, fresh = grads["weight"]
-                if fresh:
-                    torch.mm(gw, h[idx].to(weight.dtype), out=buf[a])
-                else:
-                    buf[a].addmm_(gw, h[idx].to(weight.dtype))
+                if fresh:  # 0 + (g^T h) is g^T h bit for bit, and MKL's beta=1 path is
+                    buf[a].zero_()  # faster than its beta=0 one (see the docstring)
+                buf[a].addmm_(gw, h[idx].to(weight.dtype))
             if "bias" in grads:
                 buf, fresh = grads["bias"]
                 if fresh:
