@@ -6,6 +6,16 @@ Importing the package registers the Visual Maze environments with gymnasium:
 
 from __future__ import annotations
 
+import os
+
+# PyTorch puts CPU tensors of 2 MB and more on transparent huge pages when this is set
+# (read once, at its first allocation, so before torch is imported; a user's own value
+# wins). The hot paths allocate and free such buffers at every update (a maze16 DQN
+# update's 32 MiB fc gradient, the practice network's activations): on 4 KB pages each
+# one costs thousands of page faults to touch and a costly unmap to free. The same bits
+# either way (tests/test_networks.py; docs/performance.md has the figures).
+os.environ.setdefault("THP_MEM_ALLOC_ENABLE", "1")
+
 import gymnasium as gym
 
 __version__ = "0.1.0"
