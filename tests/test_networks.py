@@ -159,3 +159,58 @@ def test_frozen_layers_hold_across_updates():
     for k, v in conv.items():
         assert torch.equal(q.state_dict()[k], v), k
     assert not torch.equal(q.torso.fc.weight, fc)
+
+
+_UPDATES = """
+import hashlib, os
+import practicecli  # sets THP_MEM_ALLOC_ENABLE=1 unless it is set
+import torch
+from practicecli.agent import losses
+from practicecli.agent.networks import PracticeNetwork, QNetwork
+
+torch.set_num_threads(1)
+torch.manual_seed(0)
+digest = hashlib.sha256()
+# the maze16 Q network (its fc gradient is 32 MiB) and the maze8 practice network (its
+# head's gradient blocks are 39 MB): buffers far past the 2 MB where huge pages start
+q = QNetwork(3, 160, 160, 4)
+q_opt = torch.optim.RMSprop(q.parameters(), lr=1e-3, alpha=0.99, eps=1e-8)
+p = PracticeNetwork(3, 80, 80, 4, (3, 80, 80))
+p_opt = torch.optim.Adam(p.parameters(), lr=1e-4, fused=True)
+for _ in range(2):
+    x, a = torch.rand(8, 3, 160, 160), torch.randint(0, 4, (8,))
+    loss = torch.nn.functional.huber_loss(q(x)[torch.arange(8), a], torch.rand(8))
+    q_opt.zero_grad(set_to_none=True)
+    loss.backward()
+    q_opt.step()
+    x, a, t = torch.rand(8, 3, 80, 80), torch.randint(0, 4, (8,)), torch.rand(8, 3, 80, 80)
+    loss = losses.practice_loss(p.predict_taken(x, a), t)
+    p_opt.zero_grad(set_to_none=True)
+    loss.backward()
+    p_opt.step()
+for param in [*q.parameters(), *p.parameters()]:
+    digest.update(param.detach().numpy().tobytes())
+print(os.environ["THP_MEM_ALLOC_ENABLE"], digest.hexdigest())
+"""
+
+
+def test_huge_pages_are_on_by_default_and_change_no_bit():
+    """Importing practicecli turns on PyTorch's huge-page allocation unless the user set
+    it; a DQN and a practice update give the same bits with it on and off."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    outs = {}
+    for value in (None, "0"):  # practicecli's default, and off
+        env = {k: v for k, v in os.environ.items() if k != "THP_MEM_ALLOC_ENABLE"}
+        if value is not None:
+            env["THP_MEM_ALLOC_ENABLE"] = value
+        proc = subprocess.run([sys.executable, "-c", _UPDATES], env=env, capture_output=True,
+                              text=True, timeout=300, cwd=Path(__file__).parents[1])  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        outs[value] = proc.stdout.split()
+    assert [outs[None][0], outs["0"][0]] == ["1", "0"]
+    assert outs[None][1] == outs["0"][1]
+    assert len(outs["0"][1]) == 64
