@@ -18,6 +18,7 @@ practice bench practice --env maze8 --env maze16 --env pong --env breakout --env
   --device "$dev" --steps 5 --rounds 3 --json > "$out/practice.json"
 python benchmarks/practice_parts.py --env maze16 --env breakout --threads 1 --threads 2 \
   --out "$out/practice_parts.jsonl" > /dev/null
+python benchmarks/huge_pages.py --rounds 3 --updates 30 --out "$out/huge_pages.json" > /dev/null
 for precision in fp32 bf16; do
   practice bench throughput --env maze8 --steps 3000 --device "$dev" --precision "$precision" --json
 done > "$out/throughput_maze8.jsonl"

@@ -138,7 +138,7 @@ def main() -> None:
         "practice_on_vs_off": round(side["on"]["practice_ms"] / side["off"]["practice_ms"], 3),
         "same_bits": len({r["digest"] for rs in runs.values() for r in rs}) == 1,
         "per_process": runs,
-        "machine": machine(),
+        "machine": {**machine(), "threads": 1},  # the timed processes' torch threads
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(row, indent=2) + "\n")

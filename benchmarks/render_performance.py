@@ -170,6 +170,24 @@ def render() -> str:
                 ),
             )
         )
+    hp = _rows(OUT / "huge_pages.json")
+    if hp:
+        r = hp[0]
+        rows = [
+            [name, r["off"][f"{kind}_ms"], r["on"][f"{kind}_ms"], r[f"{kind}_on_vs_off"]]
+            for kind, name in (("dqn", "DQN (compiled)"), ("practice", "practice (taken slice)"))
+        ]
+        parts.append(
+            _section(
+                "Huge pages for PyTorch's CPU tensors (THP_MEM_ALLOC_ENABLE, on by default)",
+                "python benchmarks/huge_pages.py",
+                r.get("machine"),
+                _table(["maze16 update, 1 thread", "off: ms", "on: ms", "on / off"], rows)
+                + f"\n\nMedians over {r['rounds']} rounds of fresh processes, the order "
+                f"alternating; the same bits off and on: **{r['same_bits']}**; on huge pages "
+                f"at the most: {r['on']['anon_huge_kb'] / 1e6:.1f} GB.",
+            )
+        )
     thr = _rows(OUT / "throughput_maze8.jsonl")
     if thr:
         rows = [
