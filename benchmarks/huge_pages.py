@@ -120,7 +120,7 @@ def main() -> None:
             runs[value].append(json.loads(proc.stdout.strip().splitlines()[-1]))
     side = {
         name: {
-            kind: statistics.median(r[kind] for r in runs[value])
+            kind: round(statistics.median(r[kind] for r in runs[value]), 1)
             for kind in ("dqn_ms", "practice_ms")
         }
         | {"anon_huge_kb": max((r["anon_huge_kb"] or 0) for r in runs[value])}

@@ -173,8 +173,21 @@ def render() -> str:
     hp = _rows(OUT / "huge_pages.json")
     if hp:
         r = hp[0]
+        procs = r.get("per_process", {})
+
+        def spread(kind: str, value: str) -> str:
+            ms = [p[f"{kind}_ms"] for p in procs.get(value, [])]
+            return f"{min(ms):.1f}-{max(ms):.1f}" if ms else "-"
+
         rows = [
-            [name, r["off"][f"{kind}_ms"], r["on"][f"{kind}_ms"], r[f"{kind}_on_vs_off"]]
+            [
+                name,
+                round(r["off"][f"{kind}_ms"], 1),
+                spread(kind, "0"),
+                round(r["on"][f"{kind}_ms"], 1),
+                spread(kind, "1"),
+                r[f"{kind}_on_vs_off"],
+            ]
             for kind, name in (("dqn", "DQN (compiled)"), ("practice", "practice (taken slice)"))
         ]
         parts.append(
@@ -182,8 +195,19 @@ def render() -> str:
                 "Huge pages for PyTorch's CPU tensors (THP_MEM_ALLOC_ENABLE, on by default)",
                 "python benchmarks/huge_pages.py",
                 r.get("machine"),
-                _table(["maze16 update, 1 thread", "off: ms", "on: ms", "on / off"], rows)
-                + f"\n\nMedians over {r['rounds']} rounds of fresh processes, the order "
+                _table(
+                    [
+                        "maze16 update, 1 thread",
+                        "off: ms",
+                        "off: processes",
+                        "on: ms",
+                        "on: processes",
+                        "on / off",
+                    ],
+                    rows,
+                )
+                + f"\n\nMedians over {r['rounds']} rounds of fresh processes (each process's own "
+                "median in the processes' columns), the order "
                 f"alternating; the same bits off and on: **{r['same_bits']}**; on huge pages "
                 f"at the most: {r['on']['anon_huge_kb'] / 1e6:.1f} GB.",
             )
