@@ -46,7 +46,7 @@ def child(updates: int) -> dict[str, Any]:
 
     from practicecli.agent import losses
     from practicecli.agent.networks import PracticeNetwork
-    from practicecli.agent.replay import Batch
+    from practicecli.bench.update import random_batches
     from practicecli.run.engine import Engine
     from practicecli.specs.profiles import resolve
 
@@ -58,16 +58,7 @@ def child(updates: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", torch.device("cpu"))
         shape, n_actions, bs = eng.learner.obs_shape, eng.learner.num_actions, spec.dqn.batch_size
-        batches = [
-            Batch(
-                obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                actions=rng.integers(0, n_actions, bs).astype(np.int64),
-                rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
-                next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                terminated=rng.random(bs) < 0.01,
-            )
-            for _ in range(4)
-        ]
+        batches = random_batches(rng, bs, shape, n_actions)
         dqn = []
         for i in range(updates + 3):  # 3 warm-up updates: the compile, RMSprop's state
             t0 = time.perf_counter()

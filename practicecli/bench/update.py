@@ -34,6 +34,24 @@ def _bare_q_network(c: int, h: int, w: int, n_actions: int) -> torch.nn.Module:
     )
 
 
+def random_batches(
+    rng: np.random.Generator, batch_size: int, shape: tuple[int, ...], n_actions: int, n: int = 4
+) -> list[Batch]:
+    """``n`` pre-sampled minibatches of uniform uint8 frames, rewards in {-1, 0, 1} and 1%
+    terminal transitions: what the update benchmarks feed every variant alike (replay
+    sampling stays out of their figures)."""
+    return [
+        Batch(
+            obs=rng.integers(0, 256, (batch_size, *shape), dtype=np.uint8),
+            actions=rng.integers(0, n_actions, batch_size).astype(np.int64),
+            rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), batch_size),
+            next_obs=rng.integers(0, 256, (batch_size, *shape), dtype=np.uint8),
+            terminated=rng.random(batch_size) < 0.01,
+        )
+        for _ in range(n)
+    ]
+
+
 class _BareUpdate:
     """The DQN update as one would write it with no engine around it (CleanRL style):
     NumPy batch -> tensors, target forward under no_grad, Huber, RMSprop step."""
@@ -124,16 +142,7 @@ def bench_update(
     with tempfile.TemporaryDirectory() as tmp:
         eng = Engine(spec, 0, Path(tmp) / "run", device)
         shape, n_actions, bs = eng.learner.obs_shape, eng.learner.num_actions, spec.dqn.batch_size
-        batches = [
-            Batch(
-                obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                actions=rng.integers(0, n_actions, bs).astype(np.int64),
-                rewards=rng.choice(np.array([-1.0, 0.0, 1.0], dtype=np.float32), bs),
-                next_obs=rng.integers(0, 256, (bs, *shape), dtype=np.uint8),
-                terminated=rng.random(bs) < 0.01,
-            )
-            for _ in range(4)
-        ]
+        batches = random_batches(rng, bs, shape, n_actions)
         variants: dict[str, Any] = {"engine": eng.dqn_update}
         if compiled:
             eager_spec = replace(spec, compile="off")
