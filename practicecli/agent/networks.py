@@ -87,9 +87,10 @@ class _TakenActionLinear(torch.autograd.Function):
     an existing ``.grad`` is accumulated into; after ``zero_grad(set_to_none=True)``
     the kept buffer is overwritten (so do not hold on to a ``.grad`` without a clone).
     A third: a fresh weight gradient is a zeroed block plus ``addmm_``, not ``mm(out=)``:
-    on the Zen 5 of 2026-12-25 (one thread, MKL) the four maze16 blocks took 127 ms
-    instead of 163, with every bit the same (the product sums the group's few rows in
-    order from zero, then adds the block: 0 + x is x; ``benchmarks/rows_unchanged.py``).
+    MKL's beta=1 path is the faster one on one thread (the timings are in docs/results.md,
+    ``benchmarks/practice_parts.py`` remeasures them), with every bit the same (the product
+    sums the group's few rows in order from zero, then adds the block: 0 + x is x;
+    ``benchmarks/rows_unchanged.py``).
     """
 
     @staticmethod
